@@ -1,0 +1,1 @@
+"""gaitsym.hardware."""

@@ -1,0 +1,1 @@
+"""gaitsym.logs."""
