@@ -12,7 +12,6 @@ from gaitsym.errors import GaitsymError
 
 # verb -> (module under gaitsym.cli, one-line help). Later verbs plug in here.
 VERBS: dict[str, tuple[str, str]] = {
-    "control": ("control", "run the AAN controller on a CSV of hip angles (open loop)"),
 }
 
 
