@@ -12,6 +12,7 @@ from gaitsym.errors import GaitsymError
 
 # verb -> (module under gaitsym.cli, one-line help). Later verbs plug in here.
 VERBS: dict[str, tuple[str, str]] = {
+    "stats": ("stats", "Table I, the Kruskal-Wallis/post-hoc statistics and the results figure"),
 }
 
 
