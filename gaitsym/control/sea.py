@@ -1,0 +1,169 @@
+"""Torque control of the nonlinear series-elastic actuator (paper eqs. 25-26).
+
+The output torque is set by the deflection of the series spring (eq. 25)
+
+    alpha = theta - q        (theta: motor side, q: output side, rad)
+
+and a cascade PI loop on the deflection with velocity feedback and torque feedforward
+(eq. 26)
+
+    tau_m = (k_vp + k_vi/s) [ (k_pp + k_pi/s)(alpha_d - alpha) - theta_dot ] + k_f tau_d
+
+where alpha_d is the deflection at which the spring delivers tau_d (the inverse of the
+spring's torque-deflection curve). Discretisation: backward-rectangle integrators updated
+with the measured dt; the fed-back velocity is an encoder difference quotient through a
+first-order low-pass (the encoders are quantised).
+
+Which velocity is fed back (``velocity_feedback``): the paper's eq. 26 writes the motor
+velocity theta_dot (``"motor"``). On a wearer whose hip swings at ~2 rad/s that term makes
+the loop a damper that resists the human: on the reference plant of tests/test_sea.py the
+torque error while the output moves is 2.6 N m RMS. Feeding back the deflection rate
+alpha_dot = theta_dot - q_dot instead (``"deflection"``, the default) leaves the step
+response unchanged (the output is still when it is measured) and cuts that error to
+0.22 N m RMS. docs/controller.md records this deviation. Anti-windup by conditional integration: an
+integrator does not grow while the motor command is saturated in the direction it would
+push. Torques are output-referred (after the gearbox) and limited to
+``motor_torque_limit_nm``.
+
+The spring is nonlinear (a nSEA): its torque-deflection map is a monotone, odd,
+piecewise-linear curve given by points for alpha >= 0 in the config.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+
+from gaitsym.control._validate import check_choice, check_range
+from gaitsym.errors import ConfigError
+
+
+def _default_spring_alpha() -> tuple[float, ...]:
+    return tuple(round(0.01 * i, 10) for i in range(26))  # 0 .. 0.25 rad
+
+
+def _default_spring_torque() -> tuple[float, ...]:
+    # A hardening spring: 100 N m/rad at rest, 475 N m/rad at 0.25 rad deflection
+    # (tau = 100 alpha + 2000 alpha^3), the shape of a cam-based nonlinear SEA.
+    return tuple(round(100.0 * a + 2000.0 * a**3, 10) for a in _default_spring_alpha())
+
+
+@dataclass(frozen=True)
+class SeaConfig:
+    """Gains, limits and spring curve of the torque loop."""
+
+    k_pp: float = 40.0
+    """Deflection-loop proportional gain, 1/s (deflection error -> velocity reference)."""
+    k_pi: float = 20.0
+    """Deflection-loop integral gain, 1/s^2."""
+    k_vp: float = 4.0
+    """Velocity-loop proportional gain, N m s/rad."""
+    k_vi: float = 20.0
+    """Velocity-loop integral gain, N m/rad."""
+    k_f: float = 1.0
+    """Torque feedforward gain (1: the motor supplies the spring torque statically)."""
+    motor_torque_limit_nm: float = 25.0
+    """Output-referred motor torque limit."""
+    velocity_cutoff_hz: float = 40.0
+    """Cut-off of the low-pass on the velocity estimate."""
+    velocity_feedback: str = "deflection"
+    """Velocity fed back in eq. 26: "deflection" (alpha_dot, default) or "motor" (theta_dot, literal)."""
+    spring_alpha_rad: tuple[float, ...] = _default_spring_alpha()
+    """Deflection points (alpha >= 0, increasing, starting at 0) of the spring curve."""
+    spring_torque_nm: tuple[float, ...] = _default_spring_torque()
+    """Spring torque at those deflections (increasing, starting at 0); odd extension below 0."""
+
+    def __post_init__(self) -> None:
+        owner = "sea"
+        for name in ("k_pp", "k_pi", "k_vp", "k_vi", "k_f"):
+            check_range(owner, name, getattr(self, name), 0.0, 1e6)
+        check_range(owner, "motor_torque_limit_nm", self.motor_torque_limit_nm, 0.0, 200.0, low_open=True)
+        check_range(owner, "velocity_cutoff_hz", self.velocity_cutoff_hz, 0.0, 1e4, low_open=True)
+        check_choice(owner, "velocity_feedback", self.velocity_feedback, ("deflection", "motor"))
+        a, t = self.spring_alpha_rad, self.spring_torque_nm
+        if len(a) != len(t) or len(a) < 2:
+            raise ConfigError(
+                f"sea.spring_alpha_rad and sea.spring_torque_nm must have the same length >= 2 "
+                f"(got {len(a)} and {len(t)})"
+            )
+        for name, seq in (("spring_alpha_rad", a), ("spring_torque_nm", t)):
+            for i, v in enumerate(seq):
+                check_range(owner, f"{name}[{i}]", v, 0.0, 1e4)
+            if seq[0] != 0.0 or any(y <= x for x, y in zip(seq, seq[1:])):
+                raise ConfigError(f"sea.{name} = {list(seq)} must start at 0 and strictly increase")
+
+
+class SpringCurve:
+    """The odd, monotone, piecewise-linear torque-deflection map of the nSEA spring."""
+
+    __slots__ = ("alpha", "torque")
+
+    def __init__(self, alpha_rad: tuple[float, ...], torque_nm: tuple[float, ...]) -> None:
+        self.alpha = list(alpha_rad)
+        self.torque = list(torque_nm)
+
+    @staticmethod
+    def _interp(x: float, xs: list[float], ys: list[float]) -> float:
+        ax = abs(x)
+        i = bisect.bisect_right(xs, ax) - 1
+        i = min(max(i, 0), len(xs) - 2)  # the last segment extends linearly
+        x0, x1 = xs[i], xs[i + 1]
+        y = ys[i] + (ys[i + 1] - ys[i]) * (ax - x0) / (x1 - x0)
+        return math.copysign(y, x) if x != 0.0 else 0.0
+
+    def torque_nm(self, alpha_rad: float) -> float:
+        """Spring torque at deflection ``alpha_rad``."""
+        return self._interp(alpha_rad, self.alpha, self.torque)
+
+    def deflection_rad(self, torque_nm: float) -> float:
+        """The deflection at which the spring delivers ``torque_nm`` (the inverse map)."""
+        return self._interp(torque_nm, self.torque, self.alpha)
+
+
+class SeaTorqueLoop:
+    """The discrete cascade PI torque loop of eq. 26."""
+
+    __slots__ = ("config", "spring", "i_pos", "i_vel", "velocity", "_fb_prev", "_use_motor", "alpha", "saturated")
+
+    def __init__(self, config: SeaConfig | None = None) -> None:
+        self.config = config or SeaConfig()
+        self.spring = SpringCurve(self.config.spring_alpha_rad, self.config.spring_torque_nm)
+        self._use_motor = self.config.velocity_feedback == "motor"
+        self.reset()
+
+    def reset(self) -> None:
+        self.i_pos = 0.0
+        self.i_vel = 0.0
+        self.velocity = 0.0
+        """The filtered fed-back velocity (alpha_dot or theta_dot), rad/s."""
+        self._fb_prev: float | None = None
+        self.alpha = 0.0
+        self.saturated = False
+
+    def step(self, tau_d_nm: float, theta_rad: float, q_rad: float, dt_s: float) -> float:
+        """One control period: return the motor torque command tau_m (N m, output-referred)."""
+        cfg = self.config
+        alpha = theta_rad - q_rad
+        self.alpha = alpha
+        fb = theta_rad if self._use_motor else alpha
+        prev = self._fb_prev
+        self._fb_prev = fb
+        if prev is not None and dt_s > 0.0:
+            raw = (fb - prev) / dt_s
+            g = 1.0 - math.exp(-2.0 * math.pi * cfg.velocity_cutoff_hz * dt_s)
+            self.velocity += g * (raw - self.velocity)
+        err = self.spring.deflection_rad(tau_d_nm) - alpha
+        vel_ref = cfg.k_pp * err + self.i_pos
+        vel_err = vel_ref - self.velocity
+        tau = cfg.k_vp * vel_err + self.i_vel + cfg.k_f * tau_d_nm
+        limit = cfg.motor_torque_limit_nm
+        tau_m = min(max(tau, -limit), limit)
+        self.saturated = tau_m != tau
+        if dt_s > 0.0:
+            # Conditional integration (anti-windup): freeze while saturated the same way.
+            if not (self.saturated and (tau > 0.0) == (err > 0.0)):
+                self.i_pos += cfg.k_pi * err * dt_s
+            if not (self.saturated and (tau > 0.0) == (vel_err > 0.0)):
+                self.i_vel += cfg.k_vi * vel_err * dt_s
+        return tau_m
