@@ -1,0 +1,202 @@
+"""The subject file (TOML) and the anthropometrics a marker set needs.
+
+Keys (lengths in millimetres, as labs measure them; see docs/biomechanics.md)::
+
+    id = "S01"                 # required
+    body_mass_kg = 72.5        # required for kinetics
+    height_m = 1.78
+    impaired_side = "left"     # left | right | none
+    marker_diameter_mm = 14.0  # optional, default 14
+    inter_asis_distance_mm = 250.0   # optional (else measured from the trial)
+    [left]                      # and [right]
+    leg_length_mm = 900.0
+    knee_width_mm = 105.0
+    ankle_width_mm = 75.0
+    asis_trochanter_distance_mm = 67.4   # optional (else 0.1288 * leg length - 48.56)
+
+The same values can come from a C3D's PROCESSING group (Vicon names ``Bodymass``,
+``LLegLength``, ``RKneeWidth``, ...) or a Vicon ``.vsk`` file. :func:`merge_subject` takes
+the first source that has a value, in the order given.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+import xml.etree.ElementTree as ET
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from gaitsym.errors import InputError
+
+__all__ = ["SideAnthropometry", "Subject", "load_subject", "subject_from_c3d_parameters",
+           "subject_from_vsk", "merge_subject", "DEFAULT_MARKER_DIAMETER_MM"]
+
+DEFAULT_MARKER_DIAMETER_MM = 14.0
+_SIDE_KEYS = ("leg_length_mm", "knee_width_mm", "ankle_width_mm", "asis_trochanter_distance_mm")
+
+
+@dataclass(frozen=True)
+class SideAnthropometry:
+    """Per-side measurements in millimetres (None where unknown)."""
+
+    leg_length_mm: float | None = None
+    knee_width_mm: float | None = None
+    ankle_width_mm: float | None = None
+    asis_trochanter_distance_mm: float | None = None
+
+
+@dataclass(frozen=True)
+class Subject:
+    """A subject's identity and anthropometrics (None where unknown)."""
+
+    id: str | None = None
+    body_mass_kg: float | None = None
+    height_m: float | None = None
+    impaired_side: str | None = None
+    marker_diameter_mm: float | None = None
+    inter_asis_distance_mm: float | None = None
+    left: SideAnthropometry = field(default_factory=SideAnthropometry)
+    right: SideAnthropometry = field(default_factory=SideAnthropometry)
+    source: str = ""
+
+    def side(self, side: str) -> SideAnthropometry:
+        return self.left if side == "left" else self.right
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _positive(value: Any, where: str, name: str) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"{where}: {name} must be a number, found {value!r}")
+    v = float(value)
+    if not math.isfinite(v) or v <= 0:
+        raise InputError(f"{where}: {name} must be > 0, found {value!r}")
+    return v
+
+
+def load_subject(path: str | Path) -> Subject:
+    """Read and check a subject TOML file."""
+    where = str(path)
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise InputError(f"{where}: subject file not found; check the path") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{where}: not valid TOML ({exc})") from None
+    known = {"id", "body_mass_kg", "height_m", "impaired_side", "marker_diameter_mm",
+             "inter_asis_distance_mm", "left", "right"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise InputError(f"{where}: unknown key(s) {', '.join(unknown)}; expected "
+                         f"{', '.join(sorted(known))}")
+    if "id" not in data:
+        raise InputError(f"{where}: the subject file needs an 'id'")
+    side = data.get("impaired_side")
+    if side is not None and side not in ("left", "right", "none"):
+        raise InputError(f"{where}: impaired_side must be left, right or none, found {side!r}")
+    sides = {}
+    for s in ("left", "right"):
+        tbl = data.get(s, {})
+        if not isinstance(tbl, dict):
+            raise InputError(f"{where}: [{s}] must be a table of {', '.join(_SIDE_KEYS)}")
+        bad = sorted(set(tbl) - set(_SIDE_KEYS))
+        if bad:
+            raise InputError(f"{where}: unknown key(s) {', '.join(bad)} in [{s}]; expected "
+                             f"{', '.join(_SIDE_KEYS)}")
+        sides[s] = SideAnthropometry(**{k: _positive(tbl.get(k), where, f"{s}.{k}")
+                                        for k in _SIDE_KEYS})
+    return Subject(
+        id=str(data["id"]),
+        body_mass_kg=_positive(data.get("body_mass_kg"), where, "body_mass_kg"),
+        height_m=_positive(data.get("height_m"), where, "height_m"),
+        impaired_side=side,
+        marker_diameter_mm=_positive(data.get("marker_diameter_mm"), where, "marker_diameter_mm"),
+        inter_asis_distance_mm=_positive(data.get("inter_asis_distance_mm"), where,
+                                         "inter_asis_distance_mm"),
+        left=sides["left"], right=sides["right"], source=where,
+    )
+
+
+def _num(params: dict[str, Any], *names: str) -> float | None:
+    for n in names:
+        v = params.get(n)
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0:
+            return float(v)
+    return None
+
+
+def _from_vicon_names(params: dict[str, Any], source: str) -> Subject:
+    def side(p: str, long: str) -> SideAnthropometry:
+        return SideAnthropometry(
+            leg_length_mm=_num(params, f"{p}LegLength", f"{long}LegLength"),
+            knee_width_mm=_num(params, f"{p}KneeWidth", f"{long}KneeWidth"),
+            ankle_width_mm=_num(params, f"{p}AnkleWidth", f"{long}AnkleWidth"),
+            asis_trochanter_distance_mm=_num(params, f"{p}AsisTrocanterDistance",
+                                             f"{long}AsisTrocanterDistance"),
+        )
+
+    height = _num(params, "Height")
+    names = params.get("NAMES")
+    sid = names[0] if isinstance(names, list) and names else names if isinstance(names, str) else None
+    return Subject(
+        id=sid or None, body_mass_kg=_num(params, "Bodymass"),
+        height_m=height / 1000.0 if height else None,
+        marker_diameter_mm=_num(params, "MarkerDiameter"),
+        inter_asis_distance_mm=_num(params, "InterAsisDistance"),
+        left=side("L", "Left"), right=side("R", "Right"), source=source,
+    )
+
+
+def subject_from_c3d_parameters(params: dict[str, Any], source: str = "C3D") -> Subject:
+    """Subject values from a C3D's PROCESSING / SUBJECTS parameters (Vicon names)."""
+    return _from_vicon_names(params, source)
+
+
+def subject_from_vsk(path: str | Path) -> Subject:
+    """Subject values from a Vicon .vsk file (its StaticParameter NAME/VALUE pairs)."""
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise InputError(f"{path}: cannot read the .vsk file ({exc})") from None
+    params: dict[str, Any] = {}
+    for el in root.iter("StaticParameter"):
+        name, value = el.get("NAME"), el.get("VALUE")
+        if name and value is not None:
+            try:
+                params[name] = float(value)
+            except ValueError:
+                continue
+    return _from_vicon_names(params, str(path))
+
+
+def merge_subject(*subjects: Subject | None) -> Subject:
+    """Field by field, the first non-None value among ``subjects`` (earlier wins)."""
+    subs = [s for s in subjects if s is not None]
+    if not subs:
+        return Subject()
+
+    def pick(get):
+        for s in subs:
+            v = get(s)
+            if v is not None:
+                return v
+        return None
+
+    def side(name: str) -> SideAnthropometry:
+        return SideAnthropometry(**{k: pick(lambda s, k=k: getattr(s.side(name), k))
+                                    for k in _SIDE_KEYS})
+
+    return Subject(
+        id=pick(lambda s: s.id), body_mass_kg=pick(lambda s: s.body_mass_kg),
+        height_m=pick(lambda s: s.height_m), impaired_side=pick(lambda s: s.impaired_side),
+        marker_diameter_mm=pick(lambda s: s.marker_diameter_mm),
+        inter_asis_distance_mm=pick(lambda s: s.inter_asis_distance_mm),
+        left=side("left"), right=side("right"),
+        source=" + ".join(s.source for s in subs if s.source),
+    )
