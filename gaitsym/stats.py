@@ -125,10 +125,24 @@ def _pingouin_frame(frame: pd.DataFrame) -> pd.DataFrame:
     return frame.rename(columns={k: v for k, v in PINGOUIN_COLUMNS.items() if k in frame.columns})
 
 
-def _pingouin():
-    import pingouin  # lazy: pingouin pulls in statsmodels, seaborn-free but slow to import
+def _pingouin_call(name: str, **kwargs: Any) -> pd.DataFrame:
+    """Call ``pingouin.<name>(**kwargs)`` and normalise its column names.
 
-    return pingouin
+    RuntimeWarnings pingouin emits on degenerate input (zero variance, all differences zero)
+    are silenced here: the resulting NaN reaches the report as ``null`` with a note.
+    """
+    import warnings
+
+    import pingouin  # lazy: pingouin imports statsmodels and is slow to import
+
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return _pingouin_frame(getattr(pingouin, name)(**kwargs))
+
+
+def _get(row: pd.Series, col: str) -> float:
+    """A float from a pingouin row; NaN when pingouin left the column out."""
+    return float(row[col]) if col in row.index else float("nan")
 
 
 # --------------------------------------------------------------------------------------------
@@ -176,21 +190,23 @@ def validate_values(values: pd.DataFrame, source: str = "values") -> pd.DataFram
 
     problems: list[str] = []
 
-    def collect(mask: pd.Series, text: str) -> None:
+    def collect(mask: pd.Series, text: str, hint: str = "") -> None:
         if mask.any():
             rows = [f"{where} {i}" for i in frame.index[mask.to_numpy()]]
-            problems.append(f"{text} on {_group_lines(rows)}")
+            problems.append(f"{text} on {_group_lines(rows)}{hint}")
 
     collect(frame["subject"] == "", "empty subject")
     for name in sorted(set(frame["condition"]) - set(CONDITIONS)):
         collect(
             frame["condition"] == name,
-            f"unknown condition {name!r} (expected one of {', '.join(CONDITIONS)})",
+            f"unknown condition {name!r}",
+            f" (expected one of {', '.join(CONDITIONS)})",
         )
     for name in sorted(set(frame["metric"]) - set(METRICS)):
         collect(
             frame["metric"] == name,
-            f"unknown metric {name!r} (expected one of {', '.join(METRICS)})",
+            f"unknown metric {name!r}",
+            f" (expected one of {', '.join(METRICS)})",
         )
     bad_value = ~np.isfinite(numeric.to_numpy())
     if bad_value.any():
@@ -508,7 +524,6 @@ _WILCOXON_NOTE = (
 
 def _metric_tests(sub: pd.DataFrame, metric: str, alpha: float):
     """Tests and post-hocs of one metric (validated rows of that metric)."""
-    pg = _pingouin()
     tests: list[dict[str, Any]] = []
     posthoc: list[dict[str, Any]] = []
 
@@ -520,7 +535,7 @@ def _metric_tests(sub: pd.DataFrame, metric: str, alpha: float):
         h, df_h, p_h = float("nan"), k - 1, float("nan")
         note_h = "all values identical: Kruskal-Wallis is undefined"
     else:
-        kw = _pingouin_frame(pg.kruskal(data=sub, dv="value", between="condition"))
+        kw = _pingouin_call("kruskal", data=sub, dv="value", between="condition")
         h, df_h, p_h = float(kw["H"].iloc[0]), int(kw["ddof1"].iloc[0]), float(kw["p_unc"].iloc[0])
         note_h = ""
     eta2 = (h - k + 1) / (n_total - k) if n_total > k and math.isfinite(h) else float("nan")
@@ -545,7 +560,7 @@ def _metric_tests(sub: pd.DataFrame, metric: str, alpha: float):
             }
         )
 
-    tukey = _pingouin_frame(pg.pairwise_tukey(data=sub, dv="value", between="condition"))
+    tukey = _pingouin_call("pairwise_tukey", data=sub, dv="value", between="condition")
     by_pair = {(str(r["A"]), str(r["B"])): r for _, r in tukey.iterrows()}
     for i, a in enumerate(CONDITIONS):
         for b in CONDITIONS[i + 1 :]:
@@ -556,9 +571,9 @@ def _metric_tests(sub: pd.DataFrame, metric: str, alpha: float):
             posthoc.append(
                 {
                     "metric": metric, "method": METHOD_TUKEY_HSD, "a": a, "b": b,
-                    "statistic": sign * float(r["T"]), "statistic_name": "T",
-                    "diff": sign * float(r["diff"]), "diff_name": "mean_diff",
-                    "p": float(r["p_tukey"]), "effect_size": sign * float(r["hedges"]),
+                    "statistic": sign * _get(r, "T"), "statistic_name": "T",
+                    "diff": sign * _get(r, "diff"), "diff_name": "mean_diff",
+                    "p": _get(r, "p_tukey"), "effect_size": sign * _get(r, "hedges"),
                     "effect_size_name": "hedges_g", "family_significant": kw_sig,
                 }
             )
@@ -571,8 +586,8 @@ def _metric_tests(sub: pd.DataFrame, metric: str, alpha: float):
     fr_note = f"{dropped} subject(s) without all four conditions left out" if dropped else ""
     if n_rm >= 2:
         long_rm = wide.reset_index().melt(id_vars="subject", var_name="condition", value_name="value")
-        fr = _pingouin_frame(
-            pg.friedman(data=long_rm, dv="value", within="condition", subject="subject")
+        fr = _pingouin_call(
+            "friedman", data=long_rm, dv="value", within="condition", subject="subject"
         )
         q_stat, df_q = float(fr["Q"].iloc[0]), float(fr["ddof1"].iloc[0])
         p_q, w = float(fr["p_unc"].iloc[0]), float(fr["W"].iloc[0])
@@ -601,24 +616,22 @@ def _metric_tests(sub: pd.DataFrame, metric: str, alpha: float):
                 }
             )
         long_rm["condition"] = pd.Categorical(long_rm["condition"], categories=list(CONDITIONS))
-        wx = _pingouin_frame(
-            pg.pairwise_tests(
-                data=long_rm, dv="value", within="condition", subject="subject",
-                parametric=False, padjust="holm",
-            )
+        wx = _pingouin_call(
+            "pairwise_tests", data=long_rm, dv="value", within="condition",
+            subject="subject", parametric=False, padjust="holm",
         )
         by_pair = {(str(r["A"]), str(r["B"])): r for _, r in wx.iterrows()}
         for i, a in enumerate(CONDITIONS):
             for b in CONDITIONS[i + 1 :]:
                 r, sign = (by_pair[(a, b)], 1.0) if (a, b) in by_pair else (by_pair[(b, a)], -1.0)
-                p_corr = float(r["p_corr"]) if "p_corr" in r.index else float(r["p_unc"])
+                p_corr = _get(r, "p_corr") if "p_corr" in r.index else _get(r, "p_unc")
                 diffs = wide[a].to_numpy() - wide[b].to_numpy()
                 posthoc.append(
                     {
                         "metric": metric, "method": METHOD_WILCOXON_HOLM, "a": a, "b": b,
-                        "statistic": float(r["W_val"]), "statistic_name": "W",
+                        "statistic": _get(r, "W_val"), "statistic_name": "W",
                         "diff": float(np.median(diffs)), "diff_name": "median_paired_diff",
-                        "p": p_corr, "effect_size": sign * float(r["hedges"]),
+                        "p": p_corr, "effect_size": sign * _get(r, "hedges"),
                         "effect_size_name": "hedges_g", "family_significant": fr_sig,
                     }
                 )
@@ -848,17 +861,23 @@ def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
     """Write ``data`` to ``path`` through a temporary file in the same folder and
     ``os.replace``, so an interrupted run never leaves a half-written file."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    tmp = None
     try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
+        tmp = None
+    except OSError as exc:
+        raise InputError(
+            f"{path}: cannot write ({exc.strerror or exc}); check the folder's permissions "
+            "and free space, or choose another --out"
+        ) from None
+    finally:
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
-        raise
     return path
 
 

@@ -1,0 +1,376 @@
+"""gaitsym.stats against outside facts: the MATLAB-equivalent numbers of issue 6, scipy,
+closed forms, a published critical-difference table and the paper's own Table I text."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import scipy.stats
+
+from gaitsym import stats
+from gaitsym.errors import InputError
+
+SHARED = Path(__file__).resolve().parents[2] / "shared"
+
+# Issue 6: four groups of five with MATLAB kruskalwallis + multcompare results.
+C1 = [4.1, 5.3, 3.8, 6.0, 4.7]
+C2 = [18.5, 22.1, 15.7, 25.3, 19.9]
+C3 = [9.0, 11.4, 8.1, 13.2, 10.6]
+C4 = [6.2, 7.9, 5.0, 9.4, 6.8]
+MATLAB_H = 16.76
+MATLAB_P = 0.000792
+MATLAB_POSTHOC = {
+    (1, 2): 0.000553,
+    (1, 3): 0.066536,
+    (1, 4): 0.608087,
+    (2, 3): 0.472282,
+    (2, 4): 0.037751,
+    (3, 4): 0.608087,
+}
+
+
+def long_frame(groups_by_metric: dict[str, list[list[float]]]) -> pd.DataFrame:
+    """Long format; subject i of every condition is the i-th value of its group."""
+    rows = []
+    for metric, groups in groups_by_metric.items():
+        for cond, vals in zip(stats.CONDITIONS, groups):
+            for i, v in enumerate(vals):
+                rows.append((f"S{i + 1}", cond, metric, v))
+    return pd.DataFrame(rows, columns=list(stats.VALUE_COLUMNS))
+
+
+@pytest.fixture(scope="module")
+def issue_report() -> stats.StatsReport:
+    return stats.analyze(long_frame({"SAP_fle": [C1, C2, C3, C4]}))
+
+
+# ------------------------------------------------------------------ MATLAB-equivalent numbers
+
+
+def test_kruskal_matches_matlab(issue_report):
+    kw = issue_report.tests.query("test == 'kruskal'").iloc[0]
+    assert round(kw["statistic"], 2) == MATLAB_H
+    assert round(kw["p"], 6) == MATLAB_P
+    assert kw["df"] == 3 and kw["n"] == 20
+
+
+def test_tukey_kramer_ranks_matches_matlab_multcompare(issue_report):
+    got = issue_report.posthoc.query("method == 'tukey-kramer-ranks'")
+    assert len(got) == 6
+    for r in got.itertuples():
+        key = (stats.CONDITIONS.index(r.a) + 1, stats.CONDITIONS.index(r.b) + 1)
+        assert round(r.p, 6) == MATLAB_POSTHOC[key], key
+
+
+def test_tukey_kramer_ranks_function_direct():
+    out = stats.tukey_kramer_ranks({"1": C1, "2": C2, "3": C3, "4": C4})
+    got = {(int(r.a), int(r.b)): round(r.p, 6) for r in out.itertuples()}
+    assert got == MATLAB_POSTHOC
+    # mean ranks of the pooled ranking (C1 holds ranks 1,2,3,5,... by hand: 1..20 pooled)
+    pooled = scipy.stats.rankdata(C1 + C2 + C3 + C4)
+    assert out.loc[0, "mean_rank_a"] == pytest.approx(pooled[:5].mean())
+
+
+# ------------------------------------------------------------------ ties
+
+
+def test_rank_variance_hand_computed_case():
+    # x = 1,1,2,2,2,3: mid-ranks 1.5,1.5,4,4,4,6; ties of size 2 and 3: sum(t^3-t) = 6 + 24.
+    # sigma^2 = 6*7/12 - 30/(12*5) = 3.5 - 0.5 = 3.0 (= sum of squared deviations 15 / 5).
+    assert stats.kruskal_rank_variance([1, 1, 2, 2, 2, 3]) == pytest.approx(3.0)
+    assert stats.kruskal_rank_variance([1, 2, 3, 4]) == pytest.approx(4 * 5 / 12)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_rank_variance_matches_scipy_tiecorrect_and_midrank_variance(seed):
+    rng = np.random.default_rng(seed)
+    x = rng.integers(0, 6, size=23).astype(float)  # many ties
+    ranks = scipy.stats.rankdata(x)
+    n = x.size
+    got = stats.kruskal_rank_variance(x)
+    assert got == pytest.approx(n * (n + 1) / 12 * scipy.stats.tiecorrect(ranks), rel=1e-12)
+    assert got == pytest.approx(np.var(ranks, ddof=1), rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", [3, 4, 5])
+def test_two_group_tukey_kramer_ranks_is_tie_corrected_mann_whitney(seed):
+    # With k = 2 and df = Inf the studentized range reduces to a two-sided z test, which for
+    # mean ranks with the tie-corrected variance is exactly the large-sample Mann-Whitney test.
+    rng = np.random.default_rng(seed)
+    a = rng.integers(0, 5, size=7).astype(float)
+    b = rng.integers(1, 6, size=9).astype(float)
+    assert len(np.unique(np.concatenate([a, b]))) < 16  # ties across groups
+    out = stats.tukey_kramer_ranks({"a": a, "b": b})
+    ref = scipy.stats.mannwhitneyu(a, b, method="asymptotic", use_continuity=False)
+    assert out.loc[0, "p"] == pytest.approx(ref.pvalue, rel=1e-9)
+
+
+def test_tied_four_groups_reproduce_scipy_kruskal():
+    groups = [[1, 2, 2, 3, 3], [3, 4, 4, 4, 5], [2, 2, 3, 5, 5], [1, 1, 2, 3, 4]]
+    report = stats.analyze(long_frame({"HPI": groups}))
+    kw = report.tests.query("test == 'kruskal'").iloc[0]
+    ref = scipy.stats.kruskal(*groups)
+    assert kw["statistic"] == pytest.approx(ref.statistic, rel=1e-12)
+    assert kw["p"] == pytest.approx(ref.pvalue, rel=1e-12)
+    # The post-hoc's mean ranks and tie-corrected variance define the same H:
+    # H = sum n_i (R_i - (N+1)/2)^2 / sigma^2.
+    tk = stats.tukey_kramer_ranks(dict(zip("abcd", groups)))
+    mean_ranks = {r.a: r.mean_rank_a for r in tk.itertuples()} | {
+        r.b: r.mean_rank_b for r in tk.itertuples()
+    }
+    sigma2 = tk.loc[0, "se"] ** 2 / (1 / 5 + 1 / 5)
+    h = sum(5 * (mean_ranks[g] - 10.5) ** 2 for g in "abcd") / sigma2
+    assert h == pytest.approx(ref.statistic, rel=1e-12)
+
+
+def test_all_values_tied_gives_undefined_test_not_a_number():
+    report = stats.analyze(long_frame({"SI_TOA": [[0.9] * 5] * 4}))
+    kw = report.tests.query("test == 'kruskal'").iloc[0]
+    assert math.isnan(kw["p"]) and "identical" in kw["note"]
+    assert not report.posthoc["significant"].any()
+    doc = json.loads(report.to_json())
+    assert next(t for t in doc["tests"] if t["test"] == "kruskal")["p"] is None
+
+
+# ------------------------------------------------------------------ Tukey HSD on raw values
+
+
+def test_tukey_hsd_matches_scipy(issue_report):
+    ref = scipy.stats.tukey_hsd(C1, C2, C3, C4)
+    got = issue_report.posthoc.query("method == 'tukey-hsd'")
+    for r in got.itertuples():
+        i, j = stats.CONDITIONS.index(r.a), stats.CONDITIONS.index(r.b)
+        assert r.p == pytest.approx(ref.pvalue[i, j], rel=1e-4, abs=1e-9)
+        assert r.diff == pytest.approx(np.mean([C1, C2, C3, C4][i]) - np.mean([C1, C2, C3, C4][j]))
+
+
+# ------------------------------------------------------------------ repeated measures
+
+
+@pytest.mark.parametrize("seed", [0, 7])
+def test_friedman_matches_scipy_and_w_definition(seed):
+    rng = np.random.default_rng(seed)
+    base = rng.normal(size=(6, 1))
+    groups = (base + rng.normal(size=(6, 4)) + [0, 1.0, 0.5, 0.2]).round(1)  # ties possible
+    report = stats.analyze(long_frame({"SAP_ex": [list(groups[:, j]) for j in range(4)]}))
+    fr = report.tests.query("test == 'friedman'").iloc[0]
+    ref = scipy.stats.friedmanchisquare(*[groups[:, j] for j in range(4)])
+    assert fr["statistic"] == pytest.approx(ref.statistic, rel=1e-10)
+    assert fr["p"] == pytest.approx(ref.pvalue, rel=1e-10)
+    assert fr["df"] == 3 and fr["n"] == 6
+    assert fr["effect_size"] == pytest.approx(fr["statistic"] / (6 * 3), rel=1e-12)
+
+
+def test_kendall_w_is_one_under_perfect_agreement(issue_report):
+    # Every subject ranks the conditions the same way (C1 < C4 < C3 < C2 for all five).
+    fr = issue_report.tests.query("test == 'friedman'").iloc[0]
+    assert fr["effect_size_name"] == "kendall_w"
+    assert fr["effect_size"] == pytest.approx(1.0)
+
+
+def test_nemenyi_against_demsar_critical_difference(issue_report):
+    # Demsar (2006), Table 5a: q_0.05 = 2.569 for k = 4 (studentized range / sqrt 2), so the
+    # critical difference of mean ranks is CD = 2.569 sqrt(k (k+1) / (6 n)) = 2.098 at n = 5.
+    cd = 2.569 * math.sqrt(4 * 5 / (6 * 5))
+    got = issue_report.posthoc.query("method == 'nemenyi'")
+    assert len(got) == 6
+    for r in got.itertuples():
+        assert (r.p < 0.05) == (abs(r.diff) > cd), (r.a, r.b, r.diff, r.p)
+    assert sorted(abs(got["diff"]).round(6)) == [1, 1, 1, 2, 2, 3]  # mean ranks 1..4
+
+
+def test_nemenyi_two_conditions_with_ties_equals_friedman_chi2():
+    # For k = 2 the Nemenyi z^2 equals the tie-corrected Friedman statistic.
+    import pingouin
+
+    wide = pd.DataFrame({"a": [1, 2, 3, 3, 5, 2, 4], "b": [2, 2, 4, 5, 5, 3, 6]}, dtype=float)
+    long = wide.reset_index().melt(id_vars="index", var_name="c", value_name="v")
+    ref = stats._pingouin_frame(pingouin.friedman(long, dv="v", within="c", subject="index"))
+    got = stats.nemenyi_friedman(wide)
+    assert got.loc[0, "p"] == pytest.approx(float(ref["p_unc"].iloc[0]), rel=1e-10)
+
+
+def test_wilcoxon_holm_matches_scipy_exact_and_holm(issue_report):
+    from statsmodels.stats.multitest import multipletests
+
+    groups = dict(zip(stats.CONDITIONS, [C1, C2, C3, C4]))
+    got = issue_report.posthoc.query("method == 'wilcoxon-holm'")
+    raw = [
+        scipy.stats.wilcoxon(groups[r.a], groups[r.b], method="exact").pvalue
+        for r in got.itertuples()
+    ]
+    assert min(raw) == pytest.approx(2 / 2**5)  # n = 5: no exact paired test below 0.0625
+    holm = multipletests(raw, method="holm")[1]
+    assert list(got["p"]) == pytest.approx(list(holm))
+    assert not got["significant"].any()
+    assert any("0.0625" in n for n in issue_report.notes)
+
+
+def test_friedman_uses_complete_subjects_only():
+    frame = long_frame({"SAP_fle": [C1, C2, C3, C4]})
+    frame = frame[~((frame["subject"] == "S5") & (frame["condition"] == "IMPAIRED"))]
+    report = stats.analyze(frame)
+    fr = report.tests.query("test == 'friedman'").iloc[0]
+    assert fr["n"] == 4 and "1 subject" in fr["note"]
+    kw = report.tests.query("test == 'kruskal'").iloc[0]
+    assert kw["n"] == 19
+
+
+# ------------------------------------------------------------------ descriptives
+
+
+def test_mean_sd_ddof1_and_sem(issue_report):
+    s = issue_report.summary.set_index("condition")
+    for cond, vals in zip(stats.CONDITIONS, [C1, C2, C3, C4]):
+        assert s.loc[cond, "mean"] == pytest.approx(np.mean(vals))
+        assert s.loc[cond, "sd"] == pytest.approx(np.std(vals, ddof=1))
+        assert s.loc[cond, "sem"] == pytest.approx(scipy.stats.sem(vals))
+        assert s.loc[cond, "n"] == 5
+    # per-subject values kept, unrounded
+    assert sorted(issue_report.values["value"]) == sorted(C1 + C2 + C3 + C4)
+
+
+# ------------------------------------------------------------------ validation
+
+
+def test_every_problem_reported_at_once():
+    frame = long_frame({"SAP_fle": [C1, C2, C3, C4], "HPI": [C1, C2, C3, C4]})
+    frame["value"] = frame["value"].astype(object)
+    frame.loc[3, "condition"] = "NORMALL"
+    frame.loc[5, "metric"] = "SAP_flex"
+    frame.loc[7, "value"] = "abc"
+    frame = pd.concat([frame, frame.iloc[[10]]], ignore_index=True)  # duplicate row 40
+    frame = frame[~((frame["metric"] == "HPI") & (frame["condition"] == "ASSISTED_OPTIMAL"))]
+    with pytest.raises(InputError) as err:
+        stats.validate_values(frame)
+    msg = str(err.value)
+    assert "\n" not in msg
+    for part in [
+        "unknown condition 'NORMALL' on row 3",
+        "unknown metric 'SAP_flex' on row 5",
+        "not a finite number on row 7 ('abc')",
+        "duplicate value for subject 'S1', ASSISTED_PREDEFINED, SAP_fle on row 10, row 40",
+        "metric HPI: no values for condition(s) ASSISTED_OPTIMAL",
+    ]:
+        assert part in msg, part
+
+
+def test_missing_columns_and_too_few_subjects():
+    with pytest.raises(InputError, match="missing column.*value"):
+        stats.validate_values(pd.DataFrame({"subject": [], "condition": [], "metric": []}))
+    frame = long_frame({"SI_ROM": [[1.0], [2.0, 3.0], [1.0, 2.0], [4.0, 5.0]]})
+    with pytest.raises(InputError, match=r"fewer than 2 subjects in NORMAL \(n=1\)"):
+        stats.analyze(frame)
+
+
+def test_csv_problems_use_line_numbers(tmp_path):
+    path = tmp_path / "v.csv"
+    lines = ["subject,condition,metric,value"]
+    for cond, vals in zip(stats.CONDITIONS, [C1, C2, C3, C4]):
+        lines += [f"S{i},{cond},SAP_fle,{v}" for i, v in enumerate(vals)]
+    lines[4] = "S3,NORMAL,SAP_fle,n/a"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    with pytest.raises(InputError, match=r"v\.csv: 1 problem: value is not a finite number on line 5 \('n/a'\)"):
+        stats.read_values_csv(path)
+
+
+def test_pingouin_old_column_spellings_are_mapped():
+    old = pd.DataFrame({"A": ["x"], "B": ["y"], "mean(A)": [1.0], "p-tukey": [0.5], "p-unc": [0.1]})
+    new = stats._pingouin_frame(old)
+    assert list(new.columns) == ["A", "B", "mean_A", "p_tukey", "p_unc"]
+
+
+# ------------------------------------------------------------------ rendering
+
+
+def test_rendering_rounds_only_at_the_end(issue_report):
+    md = stats.render_table1(issue_report.summary, "markdown")
+    assert "4.78 ± 0.89" in md and "20.30 ± 3.63" in md
+    assert issue_report.summary["mean"].iloc[0] == pytest.approx(np.mean(C1), abs=1e-15)
+    tex = stats.render_table1(issue_report.summary, "latex")
+    assert r"\toprule" in tex and r"\midrule" in tex and r"\bottomrule" in tex
+    assert r"4.78 $\pm$ 0.89" in tex
+    csv_lines = stats.render_table1(issue_report.summary, "csv").splitlines()
+    assert csv_lines[0] == "Experimental Conditions,SAP_fle (deg)"
+    assert csv_lines[3] == "ASSISTED (Predefined Paras),10.46 ± 2.01"
+    table = json.loads(stats.render_table1(issue_report.summary, "json"))["table"]
+    assert table[0] == {
+        "condition": "NORMAL", "metric": "SAP_fle", "mean": pytest.approx(4.78),
+        "sd": pytest.approx(np.std(C1, ddof=1)), "n": 5, "sem": pytest.approx(scipy.stats.sem(C1)),
+    }
+
+
+def _paper_table_rows() -> list[list[str]]:
+    tex = (SHARED / "paper" / "paper.tex").read_text(encoding="utf-8")
+    body = tex[tex.index(r"\label{results_table}") - 2000 : tex.index(r"\label{results_table}")]
+    body = body[body.index(r"\midrule") + len(r"\midrule") : body.index(r"\bottomrule")]
+    rows = []
+    for line in body.strip().split(r"\\"):
+        cells = [c.strip() for c in line.split("&")]
+        if len(cells) == 8:
+            rows.append(cells)
+    return rows
+
+
+def test_latex_reproduces_the_papers_table_cells():
+    if not (SHARED / "paper" / "paper.tex").is_file():
+        pytest.skip("../shared/paper/paper.tex not available")
+    rows = _paper_table_rows()
+    assert len(rows) == 4
+    records = []
+    for cond, row in zip(stats.CONDITIONS, rows):
+        for metric, cell in zip(stats.METRICS, row[1:]):
+            mean, sd = (float(x) for x in re.split(r"\s*\$\\pm\$\s*", cell))
+            records.append({"metric": metric, "condition": cond, "n": 5, "mean": mean, "sd": sd,
+                            "sem": sd / math.sqrt(5)})
+    summary = pd.DataFrame(records)
+    tex = stats.render_table1(summary, "latex")
+    body = [line for line in tex.splitlines() if line.endswith(r"\\")][1:]
+    for ours, theirs, cond in zip(body, rows, stats.CONDITIONS):
+        cells = [c.strip() for c in ours.removesuffix(r"\\").split("&")]
+        assert cells[0] == stats.CONDITION_LABELS[cond] == theirs[0]
+        assert [re.sub(r"\s+", " ", c) for c in cells[1:]] == [
+            re.sub(r"\s+", " ", c) for c in theirs[1:]
+        ]
+
+
+def test_no_negative_zero():
+    summary = pd.DataFrame(
+        [{"metric": "TAP_ex", "condition": c, "n": 5, "mean": -0.001, "sd": 0.5, "sem": 0.2}
+         for c in stats.CONDITIONS]
+    )
+    assert "-0.00" not in stats.render_table1(summary, "markdown")
+
+
+def test_json_interface_and_determinism(issue_report):
+    doc = json.loads(issue_report.to_json())
+    assert doc["schema"] == "gaitsym.stats/1"
+    assert {"condition", "metric", "mean", "sd", "n"} <= set(doc["table"][0])
+    assert {"metric", "test", "statistic", "df", "p"} <= set(doc["tests"][0])
+    assert {t["test"] for t in doc["tests"]} == {"kruskal", "friedman"}
+    assert {"metric", "a", "b", "method", "p"} <= set(doc["posthoc"][0])
+    assert {p["method"] for p in doc["posthoc"]} == set(stats.POSTHOC_METHODS)
+    assert all(p["a"] in stats.CONDITIONS and p["b"] in stats.CONDITIONS for p in doc["posthoc"])
+    again = stats.analyze(long_frame({"SAP_fle": [C1, C2, C3, C4]}))
+    assert again.to_json() == issue_report.to_json()
+    assert "NaN" not in issue_report.to_json()
+
+
+def test_write_bytes_atomic_leaves_old_file_on_interrupt(tmp_path, monkeypatch):
+    target = tmp_path / "table1.csv"
+    target.write_bytes(b"old")
+
+    def boom(fd):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(stats.os, "fsync", boom)
+    with pytest.raises(KeyboardInterrupt):
+        stats.write_bytes_atomic(target, b"new content")
+    assert target.read_bytes() == b"old"
+    assert [p.name for p in tmp_path.iterdir()] == ["table1.csv"]
