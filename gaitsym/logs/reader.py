@@ -1,0 +1,864 @@
+"""Read MCAP session logs without ROS: a tolerant record scanner and block decoding.
+
+The python ``mcap`` reader fails on every truncated file (a session cut by power loss is the
+normal case here), so this module scans the records itself, in file order:
+
+- the summary (schemas, channels, statistics) is used when the footer and the summary CRC
+  are intact; channels and schemas found in the data section are used either way;
+- every chunk's CRC is checked; a chunk that fails (or cannot be decompressed) is skipped
+  and reported with its byte offset, log-time range and message count (from the message
+  index records that follow it, when they are readable);
+- scanning stops at the first record cut short; the messages before it are kept;
+- the data-section CRC is checked when the writer stored one.
+
+Decoding uses the schema embedded in the file (the bundled ``.msg`` definitions only when a
+ROS 2 schema is empty). Fixed-size messages (every gaitsym high-rate message) are decoded by
+:class:`gaitsym.logs.cdr.FixedLayout` into numpy structured arrays, a whole chunk at a time;
+other ROS 2 messages by mcap-ros2-support, one message at a time.
+
+Memory stays bounded by one chunk: :meth:`LogReader.iter_blocks` yields per-topic
+:class:`Block` objects chunk by chunk. :func:`read_log` concatenates them for convenience.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import zlib
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gaitsym.errors import InputError
+from gaitsym.logs import schema as _schema
+from gaitsym.logs import topics as _topics
+from gaitsym.logs.cdr import HEADER_SIZE, FixedLayout
+
+MAGIC = b"\x89MCAP0\r\n"
+_OP = {"header": 0x01, "footer": 0x02, "schema": 0x03, "channel": 0x04, "message": 0x05,
+       "chunk": 0x06, "message_index": 0x07, "chunk_index": 0x08, "attachment": 0x09,
+       "statistics": 0x0B, "metadata": 0x0C, "data_end": 0x0F}
+_OP_NAMES = {value: key for key, value in _OP.items()} | {
+    0x0A: "attachment_index", 0x0D: "metadata_index", 0x0E: "summary_offset"}
+_FOOTER_BYTES = 1 + 8 + 20
+_RECORD_HEAD = np.dtype({
+    "names": ["op", "length", "channel", "sequence", "log_time", "publish_time"],
+    "formats": ["u1", "<u8", "<u2", "<u4", "<u8", "<u8"],
+    "offsets": [0, 1, 9, 11, 15, 23],
+    "itemsize": 31,
+})
+_UNCHUNKED_BATCH = 4096
+_unpack_head = struct.Struct("<BQ").unpack_from
+
+
+# ---------------------------------------------------------------------- result types
+@dataclass(frozen=True)
+class ChannelInfo:
+    """One channel: its topic, encodings and schema (``schema_name`` "" when schemaless)."""
+
+    id: int
+    topic: str
+    message_encoding: str
+    schema_id: int
+    schema_name: str
+    schema_encoding: str
+    metadata: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SkippedChunk:
+    """A chunk that could not be used (CRC mismatch, bad compression...)."""
+
+    offset: int
+    start_time_ns: int
+    end_time_ns: int
+    messages: int | None  # from the message index records after it; None if unknown
+    reason: str
+
+
+@dataclass(frozen=True)
+class Damage:
+    """What was wrong with a file and how much of it was recovered.
+
+    ``expected_messages`` is exact when the summary statistics were readable, an estimate
+    (``expected_is_estimate``) otherwise, or None when nothing allows an estimate.
+    ``bytes_read`` counts the bytes read as complete records (a skipped corrupt chunk was
+    read); ``file_bytes`` is the file size.
+    """
+
+    reason: str
+    recovered_messages: int
+    expected_messages: int | None
+    expected_is_estimate: bool
+    bytes_read: int
+    file_bytes: int
+    skipped_chunks: tuple[SkippedChunk, ...] = ()
+
+    def describe(self) -> str:
+        """One line, e.g. ``file ends without footer: recovered 19309 of ~20000 messages
+        (425683 of 425683 bytes)``."""
+        if self.expected_messages is None:
+            of = ""
+        else:
+            of = f" of {'~' if self.expected_is_estimate else ''}{self.expected_messages}"
+        return (f"{self.reason}: recovered {self.recovered_messages}{of} messages "
+                f"({self.bytes_read} of {self.file_bytes} bytes)")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "reason": self.reason,
+            "recovered_messages": self.recovered_messages,
+            "expected_messages": self.expected_messages,
+            "expected_is_estimate": self.expected_is_estimate,
+            "bytes_read": self.bytes_read,
+            "file_bytes": self.file_bytes,
+            "skipped_chunks": [vars(chunk).copy() for chunk in self.skipped_chunks],
+        }
+
+
+@dataclass(frozen=True)
+class Block:
+    """Consecutive messages of one topic from one chunk (or one run of unchunked messages).
+
+    ``data`` is a structured array (one field per message field) for fixed-size messages;
+    ``messages`` holds mcap-ros2-support objects for other ROS 2 messages; ``raw`` holds
+    the undecoded payloads when the channel cannot be decoded (``error`` says why) or
+    decoding was not requested. Times are integer nanoseconds (uint64 in MCAP, int64 here).
+    """
+
+    topic: str
+    channel_id: int
+    schema_name: str
+    chunk: int
+    log_time_ns: np.ndarray
+    publish_time_ns: np.ndarray
+    sequence: np.ndarray
+    data: np.ndarray | None = None
+    messages: tuple | None = None
+    raw: tuple[bytes, ...] | None = None
+    error: str | None = None
+
+    def __len__(self) -> int:
+        return int(self.log_time_ns.size)
+
+
+@dataclass(frozen=True)
+class ScanResult:
+    """What a file holds: header, channels, counts and times actually present, damage."""
+
+    path: str
+    file_bytes: int
+    profile: str
+    library: str
+    has_summary: bool
+    channels: tuple[ChannelInfo, ...]
+    message_counts: dict[int, int]
+    start_time_ns: dict[int, int]
+    end_time_ns: dict[int, int]
+    summary_message_counts: dict[int, int] | None
+    compression: tuple[str, ...]
+    chunk_count: int
+    metadata: dict[str, dict[str, str]]
+    attachment_count: int
+    damage: Damage | None
+
+
+# ---------------------------------------------------------------------- the scanner
+class _Body:
+    """Parse one record body with bounds checks (struct.error / _Short on overrun)."""
+
+    __slots__ = ("data", "pos")
+
+    def __init__(self, data: bytes | memoryview) -> None:
+        self.data = data
+        self.pos = 0
+
+    def take(self, n: int) -> bytes:
+        if n < 0 or self.pos + n > len(self.data):
+            raise _Short(f"field of {n} bytes overruns a {len(self.data)}-byte record")
+        out = bytes(self.data[self.pos:self.pos + n])
+        self.pos += n
+        return out
+
+    def u(self, fmt: str) -> int:
+        value = struct.unpack_from("<" + fmt, self.data, self.pos)[0]
+        self.pos += struct.calcsize(fmt)
+        return value
+
+    def string(self) -> str:
+        return self.take(self.u("I")).decode("utf-8")
+
+    def str_map(self) -> dict[str, str]:
+        length = self.u("I")
+        end = self.pos + length
+        out = {}
+        while self.pos < end:
+            key = self.string()
+            out[key] = self.string()
+        if self.pos != end:
+            raise _Short("map length does not match its entries")
+        return out
+
+
+class _Short(ValueError):
+    pass
+
+
+def _parse_schema(body: bytes) -> tuple[int, str, str, bytes]:
+    b = _Body(body)
+    schema_id = b.u("H")
+    name = b.string()
+    encoding = b.string()
+    data = b.take(b.u("I"))
+    return schema_id, name, encoding, data
+
+
+def _parse_channel(body: bytes) -> tuple[int, int, str, str, dict[str, str]]:
+    b = _Body(body)
+    channel_id = b.u("H")
+    schema_id = b.u("H")
+    topic = b.string()
+    encoding = b.string()
+    return channel_id, schema_id, topic, encoding, b.str_map()
+
+
+def _parse_chunk_header(body: bytes | memoryview) -> tuple[int, int, int, int, str, int, int]:
+    """(start, end, uncompressed_size, crc, compression, data_offset, data_length)."""
+    b = _Body(body)
+    start, end, size, crc = b.u("Q"), b.u("Q"), b.u("Q"), b.u("I")
+    compression = b.string()
+    length = b.u("Q")
+    return start, end, size, crc, compression, b.pos, length
+
+
+def _decompress(compression: str, data: bytes, size: int) -> bytes:
+    if compression == "":
+        return data
+    if compression == "zstd":
+        import zstandard
+
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=max(size, 1))
+    if compression == "lz4":
+        try:
+            import lz4.frame  # type: ignore
+        except ImportError:
+            raise _Short("lz4 compression needs the 'lz4' package, which is not installed") from None
+        return lz4.frame.decompress(data)
+    raise _Short(f"unknown compression {compression!r}")
+
+
+class _Decoder:
+    """How one channel is decoded: kind "fast" (layout), "ros2" (callable) or "none"."""
+
+    def __init__(self, kind: str, layout: FixedLayout | None = None, fn=None, error: str | None = None):
+        self.kind, self.layout, self.fn, self.error = kind, layout, fn, error
+
+
+class LogReader:
+    """Scan and decode one MCAP file (context manager).
+
+    Opening reads the magic, the header and (if intact) the summary; InputError if the file
+    is not MCAP. :meth:`iter_blocks` then scans the data section once; after it is
+    exhausted, :attr:`damage` says what was wrong (None for an intact file).
+    """
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = Path(path)
+        try:
+            self._file = open(self.path, "rb")
+        except OSError as exc:
+            raise InputError(f"cannot open {self.path}: {exc.strerror or exc}") from None
+        self.file_bytes = os.fstat(self._file.fileno()).st_size
+        head = self._file.read(8)
+        if head != MAGIC:
+            self._file.close()
+            if head[:5] == MAGIC[:5]:
+                raise InputError(f"{self.path}: MCAP version {head[5:6]!r} is not supported (expected '0')")
+            raise InputError(
+                f"{self.path}: not an MCAP file (starts with {head[:8].hex() or 'nothing'}, "
+                f"expected {MAGIC.hex()}); give a .mcap session log"
+            )
+        self.profile = ""
+        self.library = ""
+        self._schemas: dict[int, tuple[str, str, bytes]] = {}
+        self._channels: dict[int, ChannelInfo] = {}
+        self._decoders: dict[int, _Decoder] = {}
+        self.metadata: dict[str, dict[str, str]] = {}
+        self.attachment_count = 0
+        self.has_summary = False
+        self.summary_error: str | None = None
+        self.summary_counts: dict[int, int] | None = None
+        self.summary_message_count: int | None = None
+        self._data_end = self.file_bytes
+        self._footer_ok = False
+        self._read_footer_and_summary()
+        self.damage: Damage | None = None
+        self.counts: dict[int, int] = {}
+        self.first_time: dict[int, int] = {}
+        self.last_time: dict[int, int] = {}
+        self.compressions: set[str] = set()
+        self.chunk_count = 0
+
+    # -------------------------------------------------------------- public
+    @property
+    def channels(self) -> dict[int, ChannelInfo]:
+        """Channels known so far (summary, then data-section records as they are scanned)."""
+        return dict(self._channels)
+
+    def close(self) -> None:
+        self._file.close()
+
+    def __enter__(self) -> "LogReader":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def iter_blocks(self, topics: Iterable[str] | None = None, decode: bool = True) -> Iterator[Block]:
+        """Yield :class:`Block` s chunk by chunk, in file order.
+
+        Blocks of one chunk come together, in channel-id order; within a block messages keep
+        file order (log-time order for gaitsym logs). ``topics`` limits which topics are
+        yielded (all messages are still counted); ``decode=False`` yields raw payloads
+        (``Block.raw``) without decoding. For counts only, use :meth:`scan`.
+        """
+        wanted = None if topics is None else set(topics)
+        yield from self._scan(wanted, decode)
+
+    def scan(self) -> ScanResult:
+        """Scan the whole file without decoding messages: counts, times, damage."""
+        for _ in self._scan(set(), False):
+            pass
+        return ScanResult(
+            path=str(self.path), file_bytes=self.file_bytes, profile=self.profile,
+            library=self.library, has_summary=self.has_summary,
+            channels=tuple(self._channels[k] for k in sorted(self._channels)),
+            message_counts=dict(self.counts), start_time_ns=dict(self.first_time),
+            end_time_ns=dict(self.last_time), summary_message_counts=self.summary_counts,
+            compression=tuple(sorted(self.compressions)), chunk_count=self.chunk_count,
+            metadata=dict(self.metadata), attachment_count=self.attachment_count,
+            damage=self.damage)
+
+    def decoder_error(self, channel_id: int) -> str | None:
+        """Why a channel cannot be decoded (None if it can)."""
+        return self._decoder(channel_id).error
+
+    def read_session_info(self) -> dict[str, Any] | None:
+        """The first SessionInfo message as a dict (scans only until it is found)."""
+        topics = [c.topic for c in self._channels.values()
+                  if c.schema_name == _topics.TOPICS[_topics.TOPIC_SESSION_INFO]]
+        topics = topics or [_topics.TOPIC_SESSION_INFO]
+        saved = self.damage, dict(self.counts), dict(self.first_time), dict(self.last_time)
+        try:
+            for block in self._scan(set(topics), True):
+                if block.messages:
+                    return message_to_dict(block.messages[0])
+            return None
+        finally:
+            self.damage, self.counts, self.first_time, self.last_time = saved
+
+    # -------------------------------------------------------------- summary
+    def _read_footer_and_summary(self) -> None:
+        size = self.file_bytes
+        if size < 8 + _FOOTER_BYTES + 8:
+            return
+        self._file.seek(size - 8 - _FOOTER_BYTES)
+        tail = self._file.read(_FOOTER_BYTES + 8)
+        if tail[-8:] != MAGIC or tail[0] != _OP["footer"] or _unpack_head(tail, 0)[1] != 20:
+            return
+        summary_start, offsets_start, crc = struct.unpack_from("<QQI", tail, 9)
+        footer_at = size - 8 - _FOOTER_BYTES
+        self._footer_ok = True
+        self._data_end = footer_at
+        if summary_start == 0:
+            return
+        if not 8 <= summary_start <= footer_at:
+            self.summary_error = f"footer points to a summary at byte {summary_start}, outside the file"
+            return
+        self._file.seek(summary_start)
+        summary = self._file.read(footer_at - summary_start)
+        if crc:
+            check = zlib.crc32(summary)
+            check = zlib.crc32(tail[:1 + 8 + 16], check)
+            if check != crc:
+                self.summary_error = (f"summary CRC mismatch (stored {crc:#010x}, computed "
+                                      f"{check:#010x}); channels taken from the data section")
+                return
+        try:
+            schemas, channels, counts, total = {}, {}, None, None
+            pos = 0
+            while pos < len(summary):
+                if pos + 9 > len(summary):
+                    raise _Short("summary ends inside a record header")
+                op, length = _unpack_head(summary, pos)
+                body = summary[pos + 9:pos + 9 + length]
+                if len(body) != length:
+                    raise _Short("summary ends inside a record")
+                if op == _OP["schema"]:
+                    sid, name, enc, data = _parse_schema(body)
+                    schemas[sid] = (name, enc, data)
+                elif op == _OP["channel"]:
+                    channels[_parse_channel(body)[0]] = _parse_channel(body)
+                elif op == _OP["statistics"]:
+                    b = _Body(body)
+                    total = b.u("Q")
+                    b.take(2 + 4 + 4 + 4 + 4 + 8 + 8)
+                    map_length = b.u("I")
+                    end = b.pos + map_length
+                    counts = {}
+                    while b.pos < end:
+                        cid = b.u("H")
+                        counts[cid] = b.u("Q")
+                pos += 9 + length
+        except (struct.error, _Short, UnicodeDecodeError) as exc:
+            self.summary_error = f"summary unreadable ({exc}); channels taken from the data section"
+            return
+        self._schemas.update(schemas)
+        for cid, schema_id, topic, enc, meta in channels.values():
+            self._add_channel(cid, schema_id, topic, enc, meta)
+        self.summary_counts = counts
+        self.summary_message_count = total
+        self.has_summary = True
+        # a data section stops at DataEnd; without one, at the summary
+        self._data_end = summary_start
+
+    def _add_channel(self, cid: int, schema_id: int, topic: str, encoding: str, meta: dict) -> None:
+        name, schema_encoding, _ = self._schemas.get(schema_id, ("", "", b""))
+        info = ChannelInfo(cid, topic, encoding, schema_id, name, schema_encoding, meta)
+        if self._channels.get(cid) != info:
+            self._channels[cid] = info
+            self._decoders.pop(cid, None)
+
+    # -------------------------------------------------------------- decoding
+    def _decoder(self, cid: int) -> _Decoder:
+        decoder = self._decoders.get(cid)
+        if decoder is not None:
+            return decoder
+        channel = self._channels.get(cid)
+        if channel is None:
+            decoder = _Decoder("none", error=f"channel id {cid} was never defined")
+        elif channel.message_encoding != "cdr":
+            decoder = _Decoder("none", error=f"message encoding {channel.message_encoding!r} is not 'cdr'")
+        elif channel.schema_id == 0 or channel.schema_id not in self._schemas:
+            decoder = _Decoder("none", error="channel has no schema")
+        else:
+            name, encoding, data = self._schemas[channel.schema_id]
+            decoder = _make_decoder(name, encoding, data)
+        self._decoders[cid] = decoder
+        return decoder
+
+    # -------------------------------------------------------------- scanning
+    def _scan(self, wanted: set[str] | None, decode: bool) -> Iterator[Block]:
+        self.counts, self.first_time, self.last_time = {}, {}, {}
+        self.compressions, self.chunk_count = set(), 0
+        f = self._file
+        f.seek(8)
+        pos = 8
+        end = self._data_end
+        reasons: list[str] = []
+        skipped: list[dict] = []
+        chunk_bytes_ok = 0
+        chunk_messages_ok = 0
+        partial_estimate = 0
+        data_crc = zlib.crc32(MAGIC)
+        saw_data_end = False
+        unchunked: list[tuple] = []
+        chunk_no = 0
+        first = True
+
+        def flush_unchunked() -> Iterator[Block]:
+            nonlocal chunk_no
+            if unchunked:
+                records = list(unchunked)
+                unchunked.clear()
+                chunk_no += 1
+                yield from self._blocks_from_records(records, chunk_no - 1, wanted, decode)
+
+        while pos < end:
+            if pos + 9 > end:
+                reasons.append(f"file ends inside a record header at byte {pos}")
+                break
+            head = f.read(9)
+            op, length = _unpack_head(head, 0)
+            if length > end - pos - 9:
+                what = _OP_NAMES.get(op, f"opcode {op:#04x}")
+                note = f"cut inside a {what} record at byte {pos}"
+                if op == _OP["chunk"] and chunk_bytes_ok:
+                    partial = f.read(min(length, end - pos - 9, 64))
+                    try:
+                        _, _, usize, _, _, _, _ = _parse_chunk_header(partial)
+                        partial_estimate = round(chunk_messages_ok * usize / chunk_bytes_ok)
+                    except (struct.error, _Short, UnicodeDecodeError):
+                        pass
+                reasons.append(note)
+                break
+            body = f.read(length)
+            if first and op != _OP["header"]:
+                reasons.append("file has no header record")
+            if op == _OP["data_end"]:
+                saw_data_end = True
+                yield from flush_unchunked()
+                stored = struct.unpack_from("<I", body, 0)[0] if length >= 4 else 0
+                if stored and stored != data_crc:
+                    reasons.append(f"data section CRC mismatch (stored {stored:#010x}, computed {data_crc:#010x})")
+                pos += 9 + length
+                break
+            data_crc = zlib.crc32(body, zlib.crc32(head, data_crc))
+            pos += 9 + length
+            first = False
+            if op == _OP["footer"]:
+                break
+            try:
+                if op == _OP["message"]:
+                    if length < 22:
+                        raise _Short("message record shorter than its 22-byte header")
+                    cid, seq, log_time, pub_time = struct.unpack_from("<HIQQ", body, 0)
+                    unchunked.append((cid, seq, log_time, pub_time, body[22:]))
+                    if len(unchunked) >= _UNCHUNKED_BATCH:
+                        yield from flush_unchunked()
+                    continue
+                yield from flush_unchunked()
+                if op != _OP["message_index"] and skipped:
+                    skipped[-1]["closed"] = True
+                if op == _OP["header"]:
+                    b = _Body(body)
+                    self.profile, self.library = b.string(), b.string()
+                elif op == _OP["schema"]:
+                    sid, name, enc, data = _parse_schema(body)
+                    self._schemas[sid] = (name, enc, data)
+                elif op == _OP["channel"]:
+                    self._add_channel(*_parse_channel(body))
+                elif op == _OP["chunk"]:
+                    blocks, chunk_error, info = self._read_chunk(body, pos - 9 - length, chunk_no, wanted, decode)
+                    chunk_no += 1
+                    if chunk_error is None:
+                        chunk_bytes_ok += info[2]
+                        chunk_messages_ok += sum(len(b) for b in blocks) if blocks else info[3]
+                        yield from blocks
+                    else:
+                        skipped.append({"offset": info[4], "start": info[0], "end": info[1],
+                                        "messages": None, "reason": chunk_error})
+                elif op == _OP["message_index"] and skipped:
+                    if length >= 6 and not skipped[-1].get("closed"):
+                        count = struct.unpack_from("<I", body, 2)[0] // 16
+                        skipped[-1]["messages"] = (skipped[-1]["messages"] or 0) + count
+                elif op == _OP["metadata"]:
+                    b = _Body(body)
+                    name = b.string()
+                    self.metadata[name] = b.str_map()
+                elif op == _OP["attachment"]:
+                    self.attachment_count += 1
+            except (struct.error, _Short, UnicodeDecodeError) as exc:
+                what = _OP_NAMES.get(op, f"opcode {op:#04x}")
+                reasons.append(f"unreadable {what} record at byte {pos - 9 - length} ({exc}): skipped")
+        yield from flush_unchunked()
+        self._finish_damage(pos, reasons, skipped, saw_data_end, partial_estimate)
+
+    def _finish_damage(self, pos, reasons, skipped, saw_data_end, partial_estimate) -> None:
+        recovered = sum(self.counts.values())
+        if not self._footer_ok:
+            reasons.insert(0, "file ends without footer")
+        elif not saw_data_end and not reasons and pos < self._data_end:
+            reasons.append(f"data section ends early at byte {pos}")
+        if self.summary_error:
+            reasons.append(self.summary_error)
+        for chunk in skipped:
+            count = "" if chunk["messages"] is None else f", {chunk['messages']} messages"
+            reasons.append(f"chunk at byte {chunk['offset']} (log time {chunk['start']}.."
+                           f"{chunk['end']} ns{count}) {chunk['reason']}: skipped")
+        unknown = sorted(cid for cid in self.counts if cid not in self._channels)
+        if unknown:
+            reasons.append(f"messages on undefined channel ids {unknown}")
+        expected, estimate = None, False
+        if self.has_summary and self.summary_message_count is not None:
+            expected = self.summary_message_count
+            if not reasons and expected != recovered:
+                reasons.append(f"summary statistics list {expected} messages, the file holds {recovered}")
+        elif reasons:
+            known = [c["messages"] for c in skipped]
+            expected = recovered + sum(k or 0 for k in known) + partial_estimate
+            estimate = partial_estimate > 0 or any(k is None for k in known) or not self._footer_ok
+        if not reasons:
+            self.damage = None
+            return
+        self.damage = Damage(
+            reason="; ".join(reasons), recovered_messages=recovered, expected_messages=expected,
+            expected_is_estimate=estimate, bytes_read=pos if not self._footer_ok else self.file_bytes,
+            file_bytes=self.file_bytes,
+            skipped_chunks=tuple(SkippedChunk(c["offset"], c["start"], c["end"], c["messages"], c["reason"])
+                                 for c in skipped))
+
+    def _count(self, cids: np.ndarray, times: np.ndarray) -> None:
+        if cids.size == 0:
+            return
+        order = np.argsort(cids, kind="stable")
+        cids_sorted = cids[order]
+        unique, starts = np.unique(cids_sorted, return_index=True)
+        bounds = list(starts[1:]) + [cids.size]
+        for cid, lo, hi in zip(unique.tolist(), starts.tolist(), bounds):
+            t = times[order[lo:hi]]
+            self.counts[cid] = self.counts.get(cid, 0) + int(hi - lo)
+            t_min, t_max = int(t.min()), int(t.max())
+            self.first_time[cid] = min(self.first_time.get(cid, t_min), t_min)
+            self.last_time[cid] = max(self.last_time.get(cid, t_max), t_max)
+
+    def _read_chunk(self, body: bytes, offset: int, chunk_no: int, wanted, decode):
+        """(blocks, error or None, (start, end, uncompressed bytes, messages, offset))."""
+        try:
+            start, end, usize, crc, compression, data_at, data_len = _parse_chunk_header(body)
+        except (struct.error, _Short, UnicodeDecodeError) as exc:
+            return [], f"has an unreadable header ({exc})", (0, 0, 0, 0, offset)
+        info = (start, end, usize, 0, offset)
+        if data_at + data_len > len(body):
+            return [], "declares more data than its record holds", info
+        self.compressions.add(compression or "none")
+        try:
+            data = _decompress(compression, body[data_at:data_at + data_len], usize)
+        except _Short as exc:
+            return [], str(exc), info
+        except Exception as exc:  # noqa: BLE001 - zstandard/lz4 raise their own error types
+            return [], f"failed to decompress ({type(exc).__name__}: {exc})", info
+        if len(data) != usize:
+            return [], f"decompressed to {len(data)} bytes, expected {usize}", info
+        if crc and zlib.crc32(data) != crc:
+            return [], "failed its CRC check", info
+        try:
+            offsets = self._chunk_records(data)
+        except _Short as exc:
+            return [], f"holds a malformed record ({exc})", info
+        self.chunk_count += 1
+        blocks = self._blocks_from_chunk(data, offsets, chunk_no, wanted, decode)
+        return blocks, None, (start, end, usize, offsets.size, offset)
+
+    def _chunk_records(self, data: bytes) -> np.ndarray:
+        """Offsets of the message records in a chunk; schema/channel records are applied."""
+        found = []
+        append = found.append
+        pos, size = 0, len(data)
+        while pos < size:
+            if pos + 9 > size:
+                raise _Short(f"record header cut at byte {pos} of the chunk")
+            op, length = _unpack_head(data, pos)
+            stop = pos + 9 + length
+            if stop > size:
+                raise _Short(f"record at byte {pos} of the chunk overruns it")
+            if op == 0x05:
+                if length < 22:
+                    raise _Short("message record shorter than its 22-byte header")
+                append(pos)
+            elif op == 0x03:
+                sid, name, enc, schema_data = _parse_schema(data[pos + 9:stop])
+                self._schemas[sid] = (name, enc, schema_data)
+            elif op == 0x04:
+                self._add_channel(*_parse_channel(data[pos + 9:stop]))
+            pos = stop
+        return np.array(found, dtype=np.int64)
+
+    def _blocks_from_chunk(self, data: bytes, offsets: np.ndarray, chunk_no, wanted, decode) -> list[Block]:
+        if offsets.size == 0:
+            return []
+        buf = np.frombuffer(data, dtype=np.uint8)
+        heads = buf[offsets[:, None] + np.arange(_RECORD_HEAD.itemsize)].copy().view(_RECORD_HEAD).reshape(-1)
+        cids = heads["channel"].astype(np.int64)
+        log_times = heads["log_time"].astype(np.int64)
+        self._count(cids, log_times)
+        if wanted is not None and not wanted:
+            return []
+        lengths = heads["length"].astype(np.int64) - 22
+        blocks = []
+        for cid in np.unique(cids).tolist():
+            channel = self._channels.get(cid)
+            topic = channel.topic if channel else f"<channel {cid}>"
+            if wanted is not None and topic not in wanted:
+                continue
+            rows = np.flatnonzero(cids == cid)
+            starts = offsets[rows] + 31
+            blocks.append(self._make_block(
+                cid, topic, channel, chunk_no, log_times[rows],
+                heads["publish_time"][rows].astype(np.int64), heads["sequence"][rows].astype(np.int64),
+                lambda s=starts, n=lengths[rows]: _payload_matrix(buf, s, n),
+                lambda s=starts, n=lengths[rows]: tuple(data[a:a + b] for a, b in zip(s.tolist(), n.tolist())),
+                decode))
+        return blocks
+
+    def _blocks_from_records(self, records: list[tuple], chunk_no, wanted, decode) -> list[Block]:
+        cids = np.array([r[0] for r in records], dtype=np.int64)
+        times = np.array([r[2] for r in records], dtype=np.int64)
+        self._count(cids, times)
+        if wanted is not None and not wanted:
+            return []
+        blocks = []
+        for cid in np.unique(cids).tolist():
+            channel = self._channels.get(cid)
+            topic = channel.topic if channel else f"<channel {cid}>"
+            if wanted is not None and topic not in wanted:
+                continue
+            picked = [r for r in records if r[0] == cid]
+            payloads = tuple(r[4] for r in picked)
+            blocks.append(self._make_block(
+                cid, topic, channel, chunk_no, np.array([r[2] for r in picked], dtype=np.int64),
+                np.array([r[3] for r in picked], dtype=np.int64),
+                np.array([r[1] for r in picked], dtype=np.int64),
+                lambda p=payloads: _matrix_from_payloads(p), lambda p=payloads: p, decode))
+        return blocks
+
+    def _make_block(self, cid, topic, channel, chunk_no, log_t, pub_t, seq, matrix, raw, decode) -> Block:
+        schema_name = channel.schema_name if channel else ""
+        common = dict(topic=topic, channel_id=cid, schema_name=schema_name, chunk=chunk_no,
+                      log_time_ns=log_t, publish_time_ns=pub_t, sequence=seq)
+        if not decode:
+            return Block(**common, raw=raw())
+        decoder = self._decoder(cid)
+        if decoder.kind == "fast":
+            payloads = matrix()
+            if payloads is None:
+                return Block(**common, raw=raw(), error="payload sizes differ from the fixed layout")
+            need = HEADER_SIZE + decoder.layout.size
+            width = payloads.shape[1]
+            if width < need or width > need + 3:
+                return Block(**common, raw=raw(), error=(
+                    f"payloads of {width} bytes do not match the {need}-byte layout of {schema_name}"))
+            try:
+                return Block(**common, data=decoder.layout.unpack(payloads))
+            except InputError as exc:
+                return Block(**common, raw=raw(), error=str(exc))
+        if decoder.kind == "ros2":
+            messages = []
+            for payload in raw():
+                try:
+                    messages.append(decoder.fn(bytes(payload)))
+                except Exception as exc:  # noqa: BLE001 - mcap_ros2 raises assorted errors
+                    return Block(**common, raw=raw(), error=f"mcap-ros2-support cannot decode a message: {exc}")
+            return Block(**common, messages=tuple(messages))
+        return Block(**common, raw=raw(), error=decoder.error)
+
+
+def _payload_matrix(buf: np.ndarray, starts: np.ndarray, lengths: np.ndarray) -> np.ndarray | None:
+    if lengths.size and (lengths.min() != lengths.max()):
+        return None
+    width = int(lengths[0]) if lengths.size else 0
+    return buf[starts[:, None] + np.arange(width)]
+
+
+def _matrix_from_payloads(payloads: tuple[bytes, ...]) -> np.ndarray | None:
+    if len({len(p) for p in payloads}) > 1:
+        return None
+    return np.frombuffer(b"".join(payloads), dtype=np.uint8).reshape(len(payloads), -1)
+
+
+def _make_decoder(name: str, encoding: str, data: bytes) -> _Decoder:
+    if encoding != "ros2msg":
+        return _Decoder("none", error=f"schema encoding {encoding!r} is not 'ros2msg'")
+    text = data.decode("utf-8", errors="replace")
+    if not text.strip():
+        try:
+            text = _schema.full_definition(name)
+        except InputError:
+            return _Decoder("none", error=f"schema {name!r} is empty and not bundled with gaitsym")
+    try:
+        full = _schema.normalize_name(name)
+        defs = _schema.parse_definition(full, text)
+        layout = FixedLayout.from_definitions(defs, full)
+    except InputError:
+        layout = None
+    if layout is not None:
+        return _Decoder("fast", layout=layout)
+    try:
+        from mcap_ros2._dynamic import generate_dynamic
+
+        decoders = generate_dynamic(name, text)
+        return _Decoder("ros2", fn=decoders[name])
+    except Exception as exc:  # noqa: BLE001 - the vendored rosidl parser raises many types
+        return _Decoder("none", error=f"mcap-ros2-support cannot parse schema {name!r}: {exc}")
+
+
+def message_to_dict(message: Any) -> Any:
+    """An mcap-ros2-support message object as plain dicts/lists (recursively)."""
+    slots = getattr(type(message), "__slots__", None)
+    if slots and not isinstance(message, (str, bytes)):
+        return {name: message_to_dict(getattr(message, name)) for name in slots}
+    if isinstance(message, list):
+        return [message_to_dict(item) for item in message]
+    return message
+
+
+# ---------------------------------------------------------------------- convenience
+@dataclass(frozen=True)
+class TopicData:
+    """All messages of one topic: arrays for fixed-size types, objects otherwise."""
+
+    topic: str
+    schema_name: str
+    log_time_ns: np.ndarray
+    data: np.ndarray | None = None
+    messages: tuple | None = None
+
+    def __len__(self) -> int:
+        return int(self.log_time_ns.size)
+
+    def to_pandas(self):
+        """One row per message: ``log_time_ns`` and every field (fixed-size types only)."""
+        import pandas as pd
+
+        if self.data is None:
+            raise InputError(f"{self.topic}: {self.schema_name} is not fixed-size; use .messages")
+        frame = pd.DataFrame({name: self.data[name] for name in self.data.dtype.names
+                              if self.data.dtype[name].shape == ()})
+        frame.insert(0, "log_time_ns", self.log_time_ns)
+        return frame
+
+
+@dataclass(frozen=True)
+class Log:
+    """A whole log in memory (see :func:`read_log`)."""
+
+    path: str
+    channels: tuple[ChannelInfo, ...]
+    topics: dict[str, TopicData]
+    session_info: dict[str, Any] | None
+    undecodable: dict[str, str]
+    damage: Damage | None
+
+
+def read_log(path: str | os.PathLike, topics: Iterable[str] | None = None) -> Log:
+    """Read (the intact part of) a log into memory, one :class:`TopicData` per topic.
+
+    Channels that cannot be decoded are listed in ``Log.undecodable``; InputError if one of
+    the explicitly requested ``topics`` is undecodable or absent. Damage is in ``Log.damage``
+    (never raised: the caller decides, e.g. the CLI exits 3).
+    """
+    wanted = None if topics is None else list(topics)
+    pieces: dict[str, list[Block]] = {}
+    undecodable: dict[str, str] = {}
+    with LogReader(path) as reader:
+        for block in reader.iter_blocks(wanted):
+            if block.error is not None:
+                undecodable.setdefault(block.topic, block.error)
+                continue
+            pieces.setdefault(block.topic, []).append(block)
+        channels = tuple(reader.channels[k] for k in sorted(reader.channels))
+        damage = reader.damage
+    for topic in wanted or []:
+        if topic in undecodable:
+            raise InputError(f"{path}: topic {topic} cannot be decoded: {undecodable[topic]}")
+    out: dict[str, TopicData] = {}
+    for topic, blocks in pieces.items():
+        times = np.concatenate([b.log_time_ns for b in blocks])
+        if blocks[0].data is not None:
+            out[topic] = TopicData(topic, blocks[0].schema_name, times,
+                                   data=np.concatenate([b.data for b in blocks]))
+        else:
+            out[topic] = TopicData(topic, blocks[0].schema_name, times,
+                                   messages=tuple(m for b in blocks for m in b.messages))
+    info = None
+    session = out.get(_topics.TOPIC_SESSION_INFO)
+    if session is not None and session.messages:
+        info = message_to_dict(session.messages[0])
+    return Log(str(path), channels, out, info, undecodable, damage)
+
+
+__all__ = ["Block", "ChannelInfo", "Damage", "Log", "LogReader", "ScanResult", "SkippedChunk",
+           "TopicData", "message_to_dict", "read_log"]
