@@ -13,6 +13,7 @@ FORMATS = ("markdown", "csv", "latex", "json")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Register the options of ``gaitsym stats``."""
     src = parser.add_argument_group("input (one of)")
     src.add_argument(
         "--values",
@@ -48,6 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Read the values, run the statistics, print Table I and write ``--out`` files."""
     from gaitsym.errors import InputError
 
     if args.subjects is not None:

@@ -374,3 +374,37 @@ def test_write_bytes_atomic_leaves_old_file_on_interrupt(tmp_path, monkeypatch):
         stats.write_bytes_atomic(target, b"new content")
     assert target.read_bytes() == b"old"
     assert [p.name for p in tmp_path.iterdir()] == ["table1.csv"]
+
+
+# ------------------------------------------------------------------ figure and imports
+
+
+def test_bar_figure_marks_exactly_the_significant_pairs(issue_report, tmp_path):
+    from gaitsym import plots
+
+    fig = plots.table1_bar_figure(
+        issue_report.summary, issue_report.posthoc, issue_report.values, path_stem=tmp_path / "f"
+    )
+    assert len(fig.axes) == 5
+    stars = [t.get_text() for ax in fig.axes for t in ax.texts if set(t.get_text()) == {"*"}]
+    sig = issue_report.significant_pairs("SAP_fle")  # (1-2) p = 0.000553, (2-4) p = 0.0378
+    assert [(a, b) for a, b, _ in sig] == [("NORMAL", "IMPAIRED"), ("IMPAIRED", "ASSISTED_OPTIMAL")]
+    assert sorted(stars) == sorted(["***", "*"])
+    assert (tmp_path / "f.png").stat().st_size > 0 and (tmp_path / "f.pdf").stat().st_size > 0
+    # SEM error bars: the SAP panel's error bar of NORMAL spans mean +- sem
+    s = issue_report.summary.set_index("condition").loc["NORMAL"]
+    segs = [c for c in fig.axes[0].collections if hasattr(c, "get_segments")]
+    spans = {tuple(np.round(seg[:, 1], 9)) for c in segs for seg in c.get_segments() if len(seg) == 2}
+    assert tuple(np.round([s["mean"] - s["sem"], s["mean"] + s["sem"]], 9)) in spans
+
+
+def test_heavy_libraries_are_imported_lazily():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, gaitsym.plots, gaitsym.stats, gaitsym.cli.stats; "
+        "bad = [m for m in ('matplotlib', 'pingouin') if m in sys.modules]; "
+        "assert not bad, bad"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
