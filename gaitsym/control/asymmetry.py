@@ -78,8 +78,9 @@ class PeakWindow:
 
     def step(self, theta_rad: float, varphi: float) -> bool:
         """Feed one sample; True when a stride's peak was just finalised."""
-        d = wrap_half(varphi - self.centre)
-        inside = -self.half <= d < self.half
+        d = (varphi - self.centre + 0.5) % 1.0 - 0.5  # wrap_half, inlined: runs 4x per tick
+        half = self.half
+        inside = -half <= d < half
         done = False
         if inside:
             if not self._inside:

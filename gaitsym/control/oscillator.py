@@ -62,7 +62,7 @@ class OscillatorConfig:
 class AdaptiveOscillator:
     """The adaptive oscillator of one leg. ``step`` consumes one hip-angle sample."""
 
-    __slots__ = ("config", "rho", "omega", "alpha", "beta", "theta_rec", "_last_t_ns")
+    __slots__ = ("config", "rho", "omega", "alpha", "beta", "theta_rec", "_last_t_ns", "_cos", "_sin")
 
     def __init__(self, config: OscillatorConfig | None = None) -> None:
         self.config = config or OscillatorConfig()
@@ -75,6 +75,8 @@ class AdaptiveOscillator:
         self.omega = self.config.omega_init_rad_s
         self.alpha = [0.0] * n
         self.beta = [0.0] * n
+        self._cos = [1.0] + [0.0] * (n - 1)
+        self._sin = [0.0] * n
         self.theta_rec = 0.0
         self._last_t_ns: int | None = None
 
@@ -106,22 +108,23 @@ class AdaptiveOscillator:
         beta = self.beta
         c1 = math.cos(rho)
         s1 = math.sin(rho)
-        # theta_rec and the harmonic basis by the angle-addition recurrence.
+        basis_c = self._cos
+        basis_s = self._sin
+        # theta_rec and the harmonic basis cos(j rho), sin(j rho) by angle addition
         cj, sj = 1.0, 0.0
         rec = alpha[0]
-        cos_j = [1.0]
-        sin_j = [0.0]
         for j in range(1, len(alpha)):
             cj, sj = cj * c1 - sj * s1, sj * c1 + cj * s1
-            cos_j.append(cj)
-            sin_j.append(sj)
+            basis_c[j] = cj
+            basis_s[j] = sj
             rec += alpha[j] * cj + beta[j] * sj
         e = theta_rad - rec
         coupling = cfg.psi * e * s1
         ge = cfg.epsilon * e * dt
-        for j in range(len(alpha)):
-            alpha[j] += ge * cos_j[j]
-            beta[j] += ge * sin_j[j]
+        alpha[0] += ge  # cos(0) = 1, sin(0) = 0: beta_0 never moves
+        for j in range(1, len(alpha)):
+            alpha[j] += ge * basis_c[j]
+            beta[j] += ge * basis_s[j]
         self.rho = (rho + (self.omega - coupling) * dt) % TWO_PI
         omega = self.omega - coupling * dt
         self.omega = min(max(omega, cfg.omega_min_rad_s), cfg.omega_max_rad_s)

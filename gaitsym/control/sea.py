@@ -124,7 +124,8 @@ class SpringCurve:
 class SeaTorqueLoop:
     """The discrete cascade PI torque loop of eq. 26."""
 
-    __slots__ = ("config", "spring", "i_pos", "i_vel", "velocity", "_fb_prev", "_use_motor", "alpha", "saturated")
+    __slots__ = ("config", "spring", "i_pos", "i_vel", "velocity", "_fb_prev", "_use_motor", "alpha", "saturated",
+                 "_g", "_g_dt")
 
     def __init__(self, config: SeaConfig | None = None) -> None:
         self.config = config or SeaConfig()
@@ -138,6 +139,8 @@ class SeaTorqueLoop:
         self.velocity = 0.0
         """The filtered fed-back velocity (alpha_dot or theta_dot), rad/s."""
         self._fb_prev: float | None = None
+        self._g = 0.0
+        self._g_dt = -1.0
         self.alpha = 0.0
         self.saturated = False
 
@@ -151,8 +154,10 @@ class SeaTorqueLoop:
         self._fb_prev = fb
         if prev is not None and dt_s > 0.0:
             raw = (fb - prev) / dt_s
-            g = 1.0 - math.exp(-2.0 * math.pi * cfg.velocity_cutoff_hz * dt_s)
-            self.velocity += g * (raw - self.velocity)
+            if dt_s != self._g_dt:  # the low-pass gain changes only when dt does
+                self._g_dt = dt_s
+                self._g = 1.0 - math.exp(-2.0 * math.pi * cfg.velocity_cutoff_hz * dt_s)
+            self.velocity += self._g * (raw - self.velocity)
         err = self.spring.deflection_rad(tau_d_nm) - alpha
         vel_ref = cfg.k_pp * err + self.i_pos
         vel_err = vel_ref - self.velocity

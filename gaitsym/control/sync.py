@@ -47,8 +47,8 @@ EVENT_MIN = -1
 
 
 def wrap_half(x: float) -> float:
-    """Wrap a phase difference to [-0.5, 0.5)."""
-    return unit_phase(x + 0.5) - 0.5
+    """Wrap a phase difference to [-0.5, 0.5] (both ends are the same point on the circle)."""
+    return (x + 0.5) % 1.0 - 0.5
 
 
 def unit_phase(x: float) -> float:
@@ -158,6 +158,6 @@ class PhaseSync:
         if self._active and dt_s > 0.0:
             decay = math.exp(-omega_rad_s * (t_ns - self.t_k_ns) * 1e-9)
             # The error is wrapped so delta follows e_k the short way round the circle.
-            self.delta += self.config.k_phi * wrap_half(self.e_k - self.delta) * decay * dt_s
-            self.delta = wrap_half(self.delta)
+            gap = (self.e_k - self.delta + 0.5) % 1.0 - 0.5
+            self.delta = (self.delta + self.config.k_phi * gap * decay * dt_s + 0.5) % 1.0 - 0.5
         return unit_phase(phi - self.delta)

@@ -1,0 +1,117 @@
+"""The controller configuration as TOML text, and ``section.field=value`` overrides.
+
+Text in, text out: reading and writing files is :mod:`gaitsym.configfile`'s job, so this
+package stays free of I/O. The TOML mirrors :class:`ControllerConfig`: top-level scalars,
+then one table per stage (``[oscillator]``, ``[sync]``, ...). Unknown keys are errors (a
+typo must not silently fall back to a default). Every value is checked by the stage's own
+config class.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+import typing
+from typing import Any
+
+import tomli_w
+
+from gaitsym.control.controller import ControllerConfig
+from gaitsym.errors import ConfigError
+
+
+def config_to_dict(config: Any) -> dict[str, Any]:
+    """A nested dict of plain TOML values (tuples become lists) in field order."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if dataclasses.is_dataclass(value):
+            out[f.name] = config_to_dict(value)
+        elif isinstance(value, tuple):
+            out[f.name] = list(value)
+        else:
+            out[f.name] = value
+    return out
+
+
+def _build(cls: type, data: dict[str, Any], where: str) -> Any:
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        prefix = f"{where}." if where else ""
+        raise ConfigError(
+            f"unknown configuration key(s) {', '.join(prefix + k for k in unknown)}; "
+            f"valid keys{' in [' + where + ']' if where else ''}: {', '.join(sorted(names))}"
+        )
+    kwargs: dict[str, Any] = {}
+    for name, value in data.items():
+        hint = hints[name]
+        key = f"{where}.{name}" if where else name
+        if dataclasses.is_dataclass(hint):
+            if not isinstance(value, dict):
+                raise ConfigError(f"configuration key {key} must be a table, got {value!r}")
+            kwargs[name] = _build(hint, value, key)
+        elif typing.get_origin(hint) is tuple:
+            if not isinstance(value, (list, tuple)):
+                raise ConfigError(f"configuration key {key} must be an array, got {value!r}")
+            kwargs[name] = tuple(float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value)
+        elif hint is float and isinstance(value, int) and not isinstance(value, bool):
+            kwargs[name] = float(value)  # TOML writes 15 for 15.0; keep the field a float
+        else:
+            kwargs[name] = value
+    return cls(**kwargs)
+
+
+def config_from_dict(data: dict[str, Any]) -> ControllerConfig:
+    """Build a validated ControllerConfig; missing keys take their defaults."""
+    return _build(ControllerConfig, data, "")
+
+
+def to_toml(config: ControllerConfig) -> str:
+    """The full configuration as TOML text (every field, defaults included)."""
+    return tomli_w.dumps(config_to_dict(config))
+
+
+def from_toml(text: str, source: str = "<config>") -> ControllerConfig:
+    """Parse TOML text into a validated ControllerConfig."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: not valid TOML ({exc}); fix the syntax") from None
+    return config_from_dict(data)
+
+
+def parse_override(item: str) -> tuple[list[str], Any]:
+    """``"oscillator.psi=15"`` -> (["oscillator", "psi"], 15). Values are TOML literals;
+    anything that is not one is taken as a string (``impaired_side=right``)."""
+    if "=" not in item:
+        raise ConfigError(f"override {item!r} is not of the form section.key=value (e.g. oscillator.psi=15)")
+    key, raw = item.split("=", 1)
+    path = [p.strip() for p in key.strip().split(".")]
+    if not all(path):
+        raise ConfigError(f"override {item!r} has an empty key part")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return path, value
+
+
+def with_overrides(config: ControllerConfig, overrides: list[str]) -> ControllerConfig:
+    """A copy of ``config`` with ``section.key=value`` overrides applied and validated."""
+    data = config_to_dict(config)
+    for item in overrides:
+        path, value = parse_override(item)
+        node = data
+        for part in path[:-1]:
+            child = node.get(part)
+            if not isinstance(child, dict):
+                raise ConfigError(f"override {item!r}: {part!r} is not a configuration section")
+            node = child
+        if path[-1] not in node:
+            raise ConfigError(
+                f"override {item!r}: unknown key {'.'.join(path)}; valid keys here: {', '.join(node)}"
+            )
+        node[path[-1]] = value
+    return config_from_dict(data)

@@ -1,0 +1,276 @@
+"""The assist-as-needed controller: stages 1-8 wired into one step per control tick.
+
+Per tick (250 Hz on the exoskeleton) :meth:`AANController.step` takes the latest sensor
+samples (both thigh-IMU hip angles with their stamp, the SEA motor-side angle theta and
+output-side angle q with theirs) and returns a :class:`TickOutput` with the commands and
+every internal quantity worth logging. Data flow per tick:
+
+1. adaptive oscillators (one per leg) on the new IMU sample -> raw phases phi;
+2. landmark detector on delta_theta = theta_imp - theta_hlth, phase synchronisation ->
+   corrected phases varphi;
+3. asymmetry analysis -> at the end of each impaired stride (a gait cycle) the symmetry
+   errors over the last N_s strides;
+4. per gait cycle: the HIL schedule (mode ``hil``) records the cycle and may start a new
+   episode with new (K_theta, K_varphi); then the ILC updates F_mag and varphi_start;
+5. tau_d from the torque curve at the impaired phase, then the nSEA torque loop -> tau_m.
+
+Modes: ``zero-impedance`` (tau_d = 0, the torque loop keeps the spring undeflected: the
+paper's transparent mode, used for NORMAL and IMPAIRED), ``fixed`` (ILC with the configured
+K_theta, K_varphi) and ``hil`` (K_theta, K_varphi from the human-in-the-loop schedule).
+Estimation runs in every mode.
+
+Invalid input never produces a torque: a NaN hip angle, or a newest sample older than
+``max_sample_age_s`` at the tick (it did not arrive), pauses estimation and sets
+tau_d = tau_m = 0; the same for the encoders sets tau_m = 0. Both flag the tick, and the
+torque loop restarts from rest when the sensors are back (no integrator wind-up). A tick that sees the same
+(recent) sample as the previous one is normal when the sensor is slower than the control
+loop: estimation waits for the next sample and the torque follows the current phase.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+from gaitsym.control._validate import check_choice, check_range
+from gaitsym.control.assist import AssistConfig, AssistiveTorque
+from gaitsym.control.asymmetry import AsymmetryAnalyzer, AsymmetryConfig
+from gaitsym.control.bayesopt import BayesOptConfig
+from gaitsym.control.hil import EpisodeResult, HilConfig, HilSchedule
+from gaitsym.control.objective import ObjectiveConfig
+from gaitsym.control.oscillator import AdaptiveOscillator, OscillatorConfig
+from gaitsym.control.sea import SeaConfig, SeaTorqueLoop
+from gaitsym.control.sync import EVENT_MAX, EVENT_MIN, LandmarkDetector, PhaseSync, SyncConfig
+
+MODES = ("zero-impedance", "fixed", "hil")
+SIDES = ("left", "right")
+
+# TickOutput.flags bits
+FLAG_INVALID_IMU = 1 << 0
+"""A hip angle was NaN or missing: estimation paused, no assistance."""
+FLAG_INVALID_ENCODER = 1 << 1
+"""theta or q was NaN or missing: no motor torque."""
+FLAG_EVENT_MAX = 1 << 2
+"""The impaired landmark (max of delta_theta) was confirmed at this tick."""
+FLAG_EVENT_MIN = 1 << 3
+"""The healthy landmark (min of delta_theta) was confirmed at this tick."""
+FLAG_GAIT_CYCLE = 1 << 4
+"""A gait cycle completed (the impaired stride's PHF is final)."""
+FLAG_EPISODE_END = 1 << 5
+"""An HIL episode ended at this tick (new parameters from the next tick on)."""
+FLAG_TORQUE_SATURATED = 1 << 6
+"""The motor torque command hit its limit."""
+FLAG_ERRORS_VALID = 1 << 7
+"""The symmetry errors are defined (N_s strides of both legs seen)."""
+FLAG_HIL_CONVERGED = 1 << 8
+"""The HIL stopping rule has fired; the optimum is held."""
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """The whole controller configuration (loads from / saves to TOML, docs/parameters.md)."""
+
+    impaired_side: str = "left"
+    mode: str = "hil"
+    k_theta: float = 1.25
+    """K_theta (N m/deg) in mode ``fixed`` (the centre of region A)."""
+    k_varphi: float = 0.75
+    """K_varphi (dimensionless) in mode ``fixed`` (the centre of region A)."""
+    max_sample_age_s: float = 0.05
+    """A sample older than this at a tick counts as missing (no torque from stale data)."""
+    oscillator: OscillatorConfig = field(default_factory=OscillatorConfig)
+    sync: SyncConfig = field(default_factory=SyncConfig)
+    asymmetry: AsymmetryConfig = field(default_factory=AsymmetryConfig)
+    assist: AssistConfig = field(default_factory=AssistConfig)
+    sea: SeaConfig = field(default_factory=SeaConfig)
+    objective: ObjectiveConfig = field(default_factory=ObjectiveConfig)
+    bayesopt: BayesOptConfig = field(default_factory=BayesOptConfig)
+    hil: HilConfig = field(default_factory=HilConfig)
+
+    def __post_init__(self) -> None:
+        check_choice("controller", "impaired_side", self.impaired_side, SIDES)
+        check_choice("controller", "mode", self.mode, MODES)
+        check_range("controller", "k_theta", self.k_theta, 0.0, 100.0)
+        check_range("controller", "k_varphi", self.k_varphi, 0.0, 100.0)
+        check_range("controller", "max_sample_age_s", self.max_sample_age_s, 0.0, 1.0, low_open=True)
+
+
+class TickOutput(NamedTuple):
+    """Everything one control tick computes (the fields of the logged ControllerTick)."""
+
+    t_ns: int
+    tick: int
+    phi_left: float
+    phi_right: float
+    varphi_left: float
+    varphi_right: float
+    omega_left_rad_s: float
+    omega_right_rad_s: float
+    delta_phi_left: float
+    delta_phi_right: float
+    e_theta_fle_deg: float
+    e_varphi_fle: float
+    e_theta_ex_deg: float
+    e_varphi_ex: float
+    f_mag_nm: float
+    varphi_start: float
+    tau_d_nm: float
+    tau_m_nm: float
+    alpha_rad: float
+    k_theta: float
+    k_varphi: float
+    gait_cycle: int
+    episode: int
+    flags: int
+    mode: int
+    """Index of the mode in MODES (0 zero-impedance, 1 fixed, 2 hil)."""
+
+
+class AANController:
+    """The complete AAN controller. Deterministic: same samples, same outputs, bit for bit."""
+
+    def __init__(self, config: ControllerConfig | None = None) -> None:
+        self.config = config or ControllerConfig()
+        cfg = self.config
+        self.osc_left = AdaptiveOscillator(cfg.oscillator)
+        self.osc_right = AdaptiveOscillator(cfg.oscillator)
+        self.detector = LandmarkDetector(cfg.sync)
+        # each leg's corrected phase is 0 at its own landmark, 0.5 at the other's
+        self.sync_imp = PhaseSync(0.0, 0.5, cfg.sync)
+        self.sync_hlth = PhaseSync(0.5, 0.0, cfg.sync)
+        self.asymmetry = AsymmetryAnalyzer(cfg.asymmetry)
+        self.assist = AssistiveTorque(cfg.assist)
+        self.sea = SeaTorqueLoop(cfg.sea)
+        self.hil = HilSchedule(cfg.hil, bayesopt=cfg.bayesopt, objective=cfg.objective)
+        self._max_age_ns = int(round(cfg.max_sample_age_s * 1e9))
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the state before the first tick (mode back to the configured one)."""
+        for stage in (self.osc_left, self.osc_right, self.detector, self.sync_imp, self.sync_hlth,
+                      self.asymmetry, self.assist, self.sea, self.hil):
+            stage.reset()
+        self.set_mode(self.config.mode)
+        self.tick = 0
+        self.gait_cycle = 0
+        self.last_episode: EpisodeResult | None = None
+        self._imu_t_ns: int | None = None
+        self._enc_t_ns: int | None = None
+        self._varphi_imp = 0.0
+        self._varphi_hlth = 0.0
+
+    def set_mode(self, mode: str) -> None:
+        """Switch mode between ticks (the protocol's sub-sessions). Estimation state is kept."""
+        check_choice("controller", "mode", mode, MODES)
+        self.mode = mode
+        self._mode_index = MODES.index(mode)
+
+    @property
+    def params(self) -> tuple[float, float]:
+        """(K_theta, K_varphi) in effect."""
+        if self.mode == "hil":
+            return self.hil.params
+        return self.config.k_theta, self.config.k_varphi
+
+    def step(
+        self,
+        t_ns: int,
+        hip_left_rad: float,
+        hip_right_rad: float,
+        imu_t_ns: int,
+        theta_rad: float = math.nan,
+        q_rad: float = math.nan,
+        enc_t_ns: int = 0,
+    ) -> TickOutput:
+        """One control tick at time ``t_ns`` on the latest samples (stamps in integer ns)."""
+        flags = 0
+        left_is_imp = self.config.impaired_side == "left"
+        max_age = self._max_age_ns
+        imu_ok = not (math.isnan(hip_left_rad) or math.isnan(hip_right_rad)) and t_ns - imu_t_ns <= max_age
+        osc_l, osc_r = self.osc_left, self.osc_right
+        if imu_ok and (self._imu_t_ns is None or imu_t_ns > self._imu_t_ns):
+            prev = self._imu_t_ns
+            self._imu_t_ns = imu_t_ns
+            phi_l = osc_l.step(imu_t_ns, hip_left_rad)
+            phi_r = osc_r.step(imu_t_ns, hip_right_rad)
+            if left_is_imp:
+                th_imp, th_hlth, phi_imp, phi_hlth, osc_imp, osc_hlth = (
+                    hip_left_rad, hip_right_rad, phi_l, phi_r, osc_l, osc_r)
+            else:
+                th_imp, th_hlth, phi_imp, phi_hlth, osc_imp, osc_hlth = (
+                    hip_right_rad, hip_left_rad, phi_r, phi_l, osc_r, osc_l)
+            event = self.detector.step(imu_t_ns, th_imp - th_hlth, phi_imp, phi_hlth)
+            if event:
+                det = self.detector
+                self.sync_imp.on_event(event, det.event_phi_imp, imu_t_ns)
+                self.sync_hlth.on_event(event, det.event_phi_hlth, imu_t_ns)
+                flags |= FLAG_EVENT_MAX if event == EVENT_MAX else FLAG_EVENT_MIN
+            dt = 0.0 if prev is None else (imu_t_ns - prev) * 1e-9
+            self._varphi_imp = self.sync_imp.step(imu_t_ns, dt, phi_imp, osc_imp.omega)
+            self._varphi_hlth = self.sync_hlth.step(imu_t_ns, dt, phi_hlth, osc_hlth.omega)
+            if self.asymmetry.step(th_imp, self._varphi_imp, th_hlth, self._varphi_hlth):
+                flags |= FLAG_GAIT_CYCLE
+                flags |= self._on_gait_cycle()
+        elif not imu_ok:
+            flags |= FLAG_INVALID_IMU
+
+        errors = self.asymmetry.errors
+        if errors.valid:
+            flags |= FLAG_ERRORS_VALID
+        if self.mode != "zero-impedance" and imu_ok:
+            tau_d = self.assist.torque(self._varphi_imp)
+        else:
+            tau_d = 0.0
+
+        enc_ok = not (math.isnan(theta_rad) or math.isnan(q_rad)) and t_ns - enc_t_ns <= max_age
+        if not enc_ok:
+            flags |= FLAG_INVALID_ENCODER
+        if not (enc_ok and imu_ok):
+            # no command without valid sensors; the loop restarts clean when they return
+            self.sea.reset()
+            self._enc_t_ns = None
+            tau_m = 0.0
+            alpha = theta_rad - q_rad
+        else:
+            prev_enc = self._enc_t_ns
+            dt_enc = 0.0 if prev_enc is None or enc_t_ns <= prev_enc else (enc_t_ns - prev_enc) * 1e-9
+            if prev_enc is None or enc_t_ns > prev_enc:
+                self._enc_t_ns = enc_t_ns
+            tau_m = self.sea.step(tau_d, theta_rad, q_rad, dt_enc)
+            alpha = self.sea.alpha
+            if self.sea.saturated:
+                flags |= FLAG_TORQUE_SATURATED
+        if self.mode == "hil" and self.hil.converged:
+            flags |= FLAG_HIL_CONVERGED
+
+        k_theta, k_varphi = self.params
+        if left_is_imp:
+            varphi_l, varphi_r = self._varphi_imp, self._varphi_hlth
+            d_l, d_r = self.sync_imp.delta, self.sync_hlth.delta
+        else:
+            varphi_l, varphi_r = self._varphi_hlth, self._varphi_imp
+            d_l, d_r = self.sync_hlth.delta, self.sync_imp.delta
+        out = TickOutput(
+            t_ns, self.tick, osc_l.phase, osc_r.phase, varphi_l, varphi_r, osc_l.omega, osc_r.omega,
+            d_l, d_r, errors.e_theta_fle_deg, errors.e_varphi_fle, errors.e_theta_ex_deg,
+            errors.e_varphi_ex, self.assist.f_mag_nm, self.assist.varphi_start, tau_d, tau_m,
+            alpha, k_theta, k_varphi, self.gait_cycle, self.hil.episode, flags, self._mode_index,
+        )
+        self.tick += 1
+        return out
+
+    def _on_gait_cycle(self) -> int:
+        """End of gait cycle i: HIL bookkeeping, then the ILC iteration. Returns flags."""
+        flags = 0
+        self.gait_cycle += 1
+        e = self.asymmetry.errors
+        if self.mode == "hil" and e.valid:
+            result = self.hil.step_cycle(e.e_theta_fle_deg, e.e_varphi_fle, self.assist.f_mag_nm)
+            if result is not None:
+                self.last_episode = result
+                flags |= FLAG_EPISODE_END
+        if self.mode != "zero-impedance":
+            k_theta, k_varphi = self.params
+            self.assist.update_cycle(e.e_theta_fle_deg, e.e_varphi_fle, k_theta, k_varphi)
+        return flags
