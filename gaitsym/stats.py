@@ -105,7 +105,8 @@ JSON_SCHEMA = "gaitsym.stats/1"
 """Identifier of the JSON report layout (docs/statistics.md, "JSON interface")."""
 
 PINGOUIN_TESTED_RANGE = ">=0.5.4,<0.8"
-"""pingouin versions whose column names :data:`PINGOUIN_COLUMNS` maps (0.7.0 run in tests)."""
+"""pingouin versions whose column names :data:`PINGOUIN_COLUMNS` maps; the tests passed with
+0.7.0, 0.6.1 and 0.5.5 (0.5.x needs scipy < 1.15, see docs/statistics.md)."""
 
 # pingouin 0.6 replaced "-" and "(A)" spellings by "_" spellings (issue #208). Every column
 # gaitsym reads from pingouin goes through this one map: old spelling -> current spelling.
