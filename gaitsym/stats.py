@@ -196,14 +196,15 @@ def validate_values(values: pd.DataFrame, source: str = "values") -> pd.DataFram
             rows = [f"{where} {i}" for i in frame.index[mask.to_numpy()]]
             problems.append(f"{text} on {_group_lines(rows)}{hint}")
 
-    collect(frame["subject"] == "", "empty subject")
-    for name in sorted(set(frame["condition"]) - set(CONDITIONS)):
+    for col in ("subject", "condition", "metric"):
+        collect(frame[col] == "", f"empty {col}")
+    for name in sorted(set(frame["condition"]) - set(CONDITIONS) - {""}):
         collect(
             frame["condition"] == name,
             f"unknown condition {name!r}",
             f" (expected one of {', '.join(CONDITIONS)})",
         )
-    for name in sorted(set(frame["metric"]) - set(METRICS)):
+    for name in sorted(set(frame["metric"]) - set(METRICS) - {""}):
         collect(
             frame["metric"] == name,
             f"unknown metric {name!r}",
@@ -236,7 +237,7 @@ def validate_values(values: pd.DataFrame, source: str = "values") -> pd.DataFram
         few = [f"{c} (n={int(counts[c])})" for c in CONDITIONS if c in counts.index and counts[c] < 2]
         if few:
             problems.append(
-                f"metric {met}: fewer than 2 subjects in {', '.join(few)}; SD and tests need n >= 2"
+                f"metric {met}: fewer than 2 subjects in {', '.join(few)} (SD and tests need n >= 2)"
             )
 
     if problems:
@@ -277,7 +278,7 @@ def read_values_csv(path: str | os.PathLike[str]) -> pd.DataFrame:
     except (pd.errors.ParserError, UnicodeDecodeError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise InputError(f"{path}: not a readable CSV ({first}); save it as UTF-8 CSV") from None
-    frame.columns = [str(c).strip() for c in frame.columns]
+    frame.columns = [str(c).strip().lower() for c in frame.columns]  # "Subject" is fine too
     frame.index = frame.index + 2  # header is line 1
     blank = (frame.apply(lambda col: col.str.strip()) == "").all(axis=1)
     frame = frame[~blank]

@@ -265,13 +265,13 @@ def test_missing_columns_and_too_few_subjects():
     with pytest.raises(InputError, match="missing column.*value"):
         stats.validate_values(pd.DataFrame({"subject": [], "condition": [], "metric": []}))
     frame = long_frame({"SI_ROM": [[1.0], [2.0, 3.0], [1.0, 2.0], [4.0, 5.0]]})
-    with pytest.raises(InputError, match=r"fewer than 2 subjects in NORMAL \(n=1\)"):
+    with pytest.raises(InputError, match=r"fewer than 2 subjects in NORMAL \(n=1\) \(SD and tests need n >= 2\)"):
         stats.analyze(frame)
 
 
 def test_csv_problems_use_line_numbers(tmp_path):
     path = tmp_path / "v.csv"
-    lines = ["subject,condition,metric,value"]
+    lines = ["Subject, Condition,Metric,Value"]  # header names: case and spaces do not matter
     for cond, vals in zip(stats.CONDITIONS, [C1, C2, C3, C4]):
         lines += [f"S{i},{cond},SAP_fle,{v}" for i, v in enumerate(vals)]
     lines[4] = "S3,NORMAL,SAP_fle,n/a"
