@@ -12,6 +12,7 @@ from gaitsym.errors import GaitsymError
 
 # verb -> (module under gaitsym.cli, one-line help). Later verbs plug in here.
 VERBS: dict[str, tuple[str, str]] = {
+    "inspect": ("inspect", "describe an MCAP log: channels, counts, rates, damage, replayability"),
     "stats": ("stats", "Table I, the Kruskal-Wallis/post-hoc statistics and the results figure"),
 }
 

@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from gaitsym.errors import InputError
 from gaitsym.logs import schema as _schema
@@ -459,15 +460,15 @@ class LogReader:
         pos = 8
         end = self._data_end
         reasons: list[str] = []
-        skipped: list[dict] = []
-        chunk_bytes_ok = 0
-        chunk_messages_ok = 0
-        partial_estimate = 0
+        skipped: list[SkippedChunk] = []
+        ok_bytes = 0          # uncompressed bytes of the intact chunks
+        ok_messages = 0       # messages in them
+        partial_estimate = 0  # messages estimated in a chunk cut short
         data_crc = zlib.crc32(MAGIC)
         saw_data_end = False
         unchunked: list[tuple] = []
+        pending: list = []    # [chunk body, offset, message index bodies] awaiting its indexes
         chunk_no = 0
-        first = True
 
         def flush_unchunked() -> Iterator[Block]:
             nonlocal chunk_no
@@ -477,38 +478,56 @@ class LogReader:
                 chunk_no += 1
                 yield from self._blocks_from_records(records, chunk_no - 1, wanted, decode)
 
+        def flush_chunk() -> Iterator[Block]:
+            nonlocal chunk_no, ok_bytes, ok_messages
+            if not pending:
+                return
+            body, offset, indexes = pending
+            pending.clear()
+            blocks, error, info = self._read_chunk(body, offset, chunk_no, wanted, decode, indexes)
+            chunk_no += 1
+            if error is None:
+                ok_bytes += info[2]
+                ok_messages += info[3]
+                yield from blocks
+            else:
+                listed = sum(struct.unpack_from("<I", ix, 2)[0] // 16 for ix in indexes if len(ix) >= 6)
+                skipped.append(SkippedChunk(offset, info[0], info[1], listed if indexes else None, error))
+
         while pos < end:
             if pos + 9 > end:
-                reasons.append(f"file ends inside a record header at byte {pos}")
+                reasons.append(f"cut inside a record header at byte {pos}")
                 break
             head = f.read(9)
             op, length = _unpack_head(head, 0)
             if length > end - pos - 9:
                 what = _OP_NAMES.get(op, f"opcode {op:#04x}")
-                note = f"cut inside a {what} record at byte {pos}"
-                if op == _OP["chunk"] and chunk_bytes_ok:
-                    partial = f.read(min(length, end - pos - 9, 64))
+                if op == _OP["chunk"]:
                     try:
-                        _, _, usize, _, _, _, _ = _parse_chunk_header(partial)
-                        partial_estimate = round(chunk_messages_ok * usize / chunk_bytes_ok)
+                        usize = _parse_chunk_header(f.read(min(length, end - pos - 9, 64)))[2]
+                        if ok_bytes:
+                            partial_estimate = round(ok_messages * usize / ok_bytes)
                     except (struct.error, _Short, UnicodeDecodeError):
                         pass
-                reasons.append(note)
+                reasons.append(f"cut inside a {what} record at byte {pos}")
                 break
             body = f.read(length)
-            if first and op != _OP["header"]:
+            if pos == 8 and op != _OP["header"]:
                 reasons.append("file has no header record")
             if op == _OP["data_end"]:
                 saw_data_end = True
-                yield from flush_unchunked()
                 stored = struct.unpack_from("<I", body, 0)[0] if length >= 4 else 0
                 if stored and stored != data_crc:
-                    reasons.append(f"data section CRC mismatch (stored {stored:#010x}, computed {data_crc:#010x})")
+                    reasons.append(f"data section CRC mismatch (stored {stored:#010x}, "
+                                   f"computed {data_crc:#010x})")
                 pos += 9 + length
                 break
             data_crc = zlib.crc32(body, zlib.crc32(head, data_crc))
             pos += 9 + length
-            first = False
+            if op == _OP["message_index"] and pending:
+                pending[2].append(body)
+                continue
+            yield from flush_chunk()
             if op == _OP["footer"]:
                 break
             try:
@@ -521,8 +540,6 @@ class LogReader:
                         yield from flush_unchunked()
                     continue
                 yield from flush_unchunked()
-                if op != _OP["message_index"] and skipped:
-                    skipped[-1]["closed"] = True
                 if op == _OP["header"]:
                     b = _Body(body)
                     self.profile, self.library = b.string(), b.string()
@@ -532,19 +549,7 @@ class LogReader:
                 elif op == _OP["channel"]:
                     self._add_channel(*_parse_channel(body))
                 elif op == _OP["chunk"]:
-                    blocks, chunk_error, info = self._read_chunk(body, pos - 9 - length, chunk_no, wanted, decode)
-                    chunk_no += 1
-                    if chunk_error is None:
-                        chunk_bytes_ok += info[2]
-                        chunk_messages_ok += sum(len(b) for b in blocks) if blocks else info[3]
-                        yield from blocks
-                    else:
-                        skipped.append({"offset": info[4], "start": info[0], "end": info[1],
-                                        "messages": None, "reason": chunk_error})
-                elif op == _OP["message_index"] and skipped:
-                    if length >= 6 and not skipped[-1].get("closed"):
-                        count = struct.unpack_from("<I", body, 2)[0] // 16
-                        skipped[-1]["messages"] = (skipped[-1]["messages"] or 0) + count
+                    pending.extend([body, pos - 9 - length, []])
                 elif op == _OP["metadata"]:
                     b = _Body(body)
                     name = b.string()
@@ -554,21 +559,23 @@ class LogReader:
             except (struct.error, _Short, UnicodeDecodeError) as exc:
                 what = _OP_NAMES.get(op, f"opcode {op:#04x}")
                 reasons.append(f"unreadable {what} record at byte {pos - 9 - length} ({exc}): skipped")
+        yield from flush_chunk()
         yield from flush_unchunked()
         self._finish_damage(pos, reasons, skipped, saw_data_end, partial_estimate)
 
     def _finish_damage(self, pos, reasons, skipped, saw_data_end, partial_estimate) -> None:
         recovered = sum(self.counts.values())
         if not self._footer_ok:
-            reasons.insert(0, "file ends without footer")
+            reasons.insert(0, "file ends without footer" + (" (" + reasons.pop(0) + ")"
+                                                             if reasons and reasons[0].startswith("cut") else ""))
         elif not saw_data_end and not reasons and pos < self._data_end:
             reasons.append(f"data section ends early at byte {pos}")
         if self.summary_error:
             reasons.append(self.summary_error)
         for chunk in skipped:
-            count = "" if chunk["messages"] is None else f", {chunk['messages']} messages"
-            reasons.append(f"chunk at byte {chunk['offset']} (log time {chunk['start']}.."
-                           f"{chunk['end']} ns{count}) {chunk['reason']}: skipped")
+            count = "" if chunk.messages is None else f", {chunk.messages} messages"
+            reasons.append(f"chunk at byte {chunk.offset} (log time {chunk.start_time_ns}.."
+                           f"{chunk.end_time_ns} ns{count}) {chunk.reason}: skipped")
         unknown = sorted(cid for cid in self.counts if cid not in self._channels)
         if unknown:
             reasons.append(f"messages on undefined channel ids {unknown}")
@@ -578,7 +585,7 @@ class LogReader:
             if not reasons and expected != recovered:
                 reasons.append(f"summary statistics list {expected} messages, the file holds {recovered}")
         elif reasons:
-            known = [c["messages"] for c in skipped]
+            known = [c.messages for c in skipped]
             expected = recovered + sum(k or 0 for k in known) + partial_estimate
             estimate = partial_estimate > 0 or any(k is None for k in known) or not self._footer_ok
         if not reasons:
@@ -588,8 +595,14 @@ class LogReader:
             reason="; ".join(reasons), recovered_messages=recovered, expected_messages=expected,
             expected_is_estimate=estimate, bytes_read=pos if not self._footer_ok else self.file_bytes,
             file_bytes=self.file_bytes,
-            skipped_chunks=tuple(SkippedChunk(c["offset"], c["start"], c["end"], c["messages"], c["reason"])
-                                 for c in skipped))
+            skipped_chunks=tuple(skipped))
+
+    def _count_one(self, cid: int, times: np.ndarray) -> None:
+        if times.size:
+            t_min, t_max = int(times.min()), int(times.max())
+            self.counts[cid] = self.counts.get(cid, 0) + int(times.size)
+            self.first_time[cid] = min(self.first_time.get(cid, t_min), t_min)
+            self.last_time[cid] = max(self.last_time.get(cid, t_max), t_max)
 
     def _count(self, cids: np.ndarray, times: np.ndarray) -> None:
         if cids.size == 0:
@@ -605,7 +618,7 @@ class LogReader:
             self.first_time[cid] = min(self.first_time.get(cid, t_min), t_min)
             self.last_time[cid] = max(self.last_time.get(cid, t_max), t_max)
 
-    def _read_chunk(self, body: bytes, offset: int, chunk_no: int, wanted, decode):
+    def _read_chunk(self, body: bytes, offset: int, chunk_no: int, wanted, decode, indexes=()):
         """(blocks, error or None, (start, end, uncompressed bytes, messages, offset))."""
         try:
             start, end, usize, crc, compression, data_at, data_len = _parse_chunk_header(body)
@@ -626,61 +639,115 @@ class LogReader:
         if crc and zlib.crc32(data) != crc:
             return [], "failed its CRC check", info
         try:
-            offsets = self._chunk_records(data)
-        except _Short as exc:
+            offsets = self._indexed_records(data, indexes)
+            if offsets is None:
+                offsets = self._chunk_records(data, 0, len(data))
+        except (_Short, struct.error, UnicodeDecodeError) as exc:
             return [], f"holds a malformed record ({exc})", info
         self.chunk_count += 1
         blocks = self._blocks_from_chunk(data, offsets, chunk_no, wanted, decode)
         return blocks, None, (start, end, usize, offsets.size, offset)
 
-    def _chunk_records(self, data: bytes) -> np.ndarray:
-        """Offsets of the message records in a chunk; schema/channel records are applied."""
+    def _chunk_records(self, data: bytes, start: int, stop: int, messages: bool = True) -> np.ndarray:
+        """Offsets of the message records in data[start:stop], scanned record by record;
+        schema and channel records are applied. The records must end exactly at ``stop``."""
         found = []
         append = found.append
-        pos, size = 0, len(data)
-        while pos < size:
-            if pos + 9 > size:
+        pos = start
+        while pos < stop:
+            if pos + 9 > stop:
                 raise _Short(f"record header cut at byte {pos} of the chunk")
             op, length = _unpack_head(data, pos)
-            stop = pos + 9 + length
-            if stop > size:
+            end = pos + 9 + length
+            if end > stop:
                 raise _Short(f"record at byte {pos} of the chunk overruns it")
             if op == 0x05:
-                if length < 22:
-                    raise _Short("message record shorter than its 22-byte header")
+                if length < 22 or not messages:
+                    raise _Short("message record shorter than its 22-byte header" if messages
+                                 else "message record missing from the message index")
                 append(pos)
             elif op == 0x03:
-                sid, name, enc, schema_data = _parse_schema(data[pos + 9:stop])
+                sid, name, enc, schema_data = _parse_schema(data[pos + 9:end])
                 self._schemas[sid] = (name, enc, schema_data)
             elif op == 0x04:
-                self._add_channel(*_parse_channel(data[pos + 9:stop]))
-            pos = stop
+                self._add_channel(*_parse_channel(data[pos + 9:end]))
+            pos = end
         return np.array(found, dtype=np.int64)
+
+    def _indexed_records(self, data: bytes, indexes: list[bytes]) -> np.ndarray | None:
+        """Message offsets from the message index records, verified to tile the chunk.
+
+        The index is outside the chunk's CRC, so it is only a hint: the offsets must point at
+        message records that, together with the (scanned) records between them, cover the
+        chunk exactly from its first to its last byte. Otherwise None (full scan).
+        """
+        if not indexes:
+            return None
+        parts = []
+        for body in indexes:
+            if len(body) < 6:
+                return None
+            count = struct.unpack_from("<I", body, 2)[0]
+            if count % 16 or 6 + count > len(body):
+                return None
+            parts.append(np.frombuffer(body, dtype="<u8", count=count // 8, offset=6)[1::2])
+        offsets = np.sort(np.concatenate(parts)).astype(np.int64)
+        if offsets.size > 1 and np.any(offsets[1:] == offsets[:-1]):
+            return None
+        size = len(data)
+        if offsets.size == 0 or offsets[-1] + 31 > size:
+            return None
+        buf = np.frombuffer(data, dtype=np.uint8)
+        if np.any(buf[offsets] != 0x05):
+            return None
+        lengths = _rows(buf, offsets + 1, 8).view("<u8").reshape(-1).astype(np.int64)
+        ends = offsets + 9 + lengths
+        if np.any(lengths < 22) or ends[-1] > size:
+            return None
+        starts_next = np.append(offsets[1:], size)
+        gaps = np.flatnonzero(starts_next != ends)
+        if np.any(starts_next[gaps] < ends[gaps]):
+            return None
+        try:
+            if offsets[0] > 0:
+                self._chunk_records(data, 0, int(offsets[0]), messages=False)
+            for g in gaps.tolist():
+                self._chunk_records(data, int(ends[g]), int(starts_next[g]), messages=False)
+        except _Short:
+            return None
+        return offsets
 
     def _blocks_from_chunk(self, data: bytes, offsets: np.ndarray, chunk_no, wanted, decode) -> list[Block]:
         if offsets.size == 0:
             return []
         buf = np.frombuffer(data, dtype=np.uint8)
-        heads = buf[offsets[:, None] + np.arange(_RECORD_HEAD.itemsize)].copy().view(_RECORD_HEAD).reshape(-1)
-        cids = heads["channel"].astype(np.int64)
-        log_times = heads["log_time"].astype(np.int64)
-        self._count(cids, log_times)
-        if wanted is not None and not wanted:
-            return []
-        lengths = heads["length"].astype(np.int64) - 22
+        cids = buf[offsets + 9].astype(np.int64) | (buf[offsets + 10].astype(np.int64) << 8)
+        lengths = _rows(buf, offsets + 1, 8).view("<u8").reshape(-1).astype(np.int64)
         blocks = []
         for cid in np.unique(cids).tolist():
+            rows = np.flatnonzero(cids == cid)
+            starts = offsets[rows]
             channel = self._channels.get(cid)
             topic = channel.topic if channel else f"<channel {cid}>"
             if wanted is not None and topic not in wanted:
+                times = _rows(buf, starts + 15, 8).view("<u8").reshape(-1).astype(np.int64)
+                self._count_one(cid, times)
                 continue
-            rows = np.flatnonzero(cids == cid)
-            starts = offsets[rows] + 31
+            sizes = lengths[rows]
+            if sizes.min() == sizes.max():
+                records = _rows(buf, starts, 9 + int(sizes[0]))
+                payloads = records[:, 31:]
+            else:
+                records = _rows(buf, starts, 31)
+                payloads = None
+            heads = np.ascontiguousarray(records[:, :31]).view(_RECORD_HEAD).reshape(-1)
+            log_times = heads["log_time"].astype(np.int64)
+            self._count_one(cid, log_times)
             blocks.append(self._make_block(
-                cid, topic, channel, chunk_no, log_times[rows],
-                heads["publish_time"][rows].astype(np.int64), heads["sequence"][rows].astype(np.int64),
-                lambda s=starts, n=lengths[rows]: _payload_matrix(buf, s, n),
-                lambda s=starts, n=lengths[rows]: tuple(data[a:a + b] for a, b in zip(s.tolist(), n.tolist())),
+                cid, topic, channel, chunk_no, log_times,
+                heads["publish_time"].astype(np.int64), heads["sequence"].astype(np.int64),
+                lambda p=payloads: p,
+                lambda s=starts + 31, n=sizes - 22: tuple(data[a:a + b] for a, b in zip(s.tolist(), n.tolist())),
                 decode))
         return blocks
 
@@ -736,11 +803,10 @@ class LogReader:
         return Block(**common, raw=raw(), error=decoder.error)
 
 
-def _payload_matrix(buf: np.ndarray, starts: np.ndarray, lengths: np.ndarray) -> np.ndarray | None:
-    if lengths.size and (lengths.min() != lengths.max()):
-        return None
-    width = int(lengths[0]) if lengths.size else 0
-    return buf[starts[:, None] + np.arange(width)]
+def _rows(buf: np.ndarray, starts: np.ndarray, width: int) -> np.ndarray:
+    """Copy ``width`` bytes at each start into a (n, width) array (row copies, not per-byte
+    fancy indexing: about 20x faster). Every start + width must lie within ``buf``."""
+    return sliding_window_view(buf, width)[starts]
 
 
 def _matrix_from_payloads(payloads: tuple[bytes, ...]) -> np.ndarray | None:
@@ -766,13 +832,21 @@ def _make_decoder(name: str, encoding: str, data: bytes) -> _Decoder:
         layout = None
     if layout is not None:
         return _Decoder("fast", layout=layout)
-    try:
-        from mcap_ros2._dynamic import generate_dynamic
+    import contextlib
+    import io
 
-        decoders = generate_dynamic(name, text)
+    from mcap_ros2._dynamic import generate_dynamic
+
+    try:
+        # the vendored rosidl parser prints to stdout on errors: keep it quiet
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            decoders = generate_dynamic(name, text)
         return _Decoder("ros2", fn=decoders[name])
     except Exception as exc:  # noqa: BLE001 - the vendored rosidl parser raises many types
-        return _Decoder("none", error=f"mcap-ros2-support cannot parse schema {name!r}: {exc}")
+        detail = str(exc).strip() or type(exc).__name__
+        if "/srv/" in name or detail.startswith("---"):
+            detail = "service definitions (request --- response) are not supported"
+        return _Decoder("none", error=f"mcap-ros2-support cannot parse schema {name!r}: {detail}")
 
 
 def message_to_dict(message: Any) -> Any:

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.lib.stride_tricks import as_strided
 from mcap.data_stream import RecordBuilder
 
 from gaitsym.errors import InputError
@@ -443,7 +444,9 @@ class Recorder:
             head["log_time"] = stamps
             head["publish_time"] = stamps
             records = np.concatenate([head.view(np.uint8).reshape(n, _HEAD), payloads], axis=1)
-            blob[(starts[rows][:, None] + np.arange(records.shape[1])).ravel()] = records.ravel()
+            width = records.shape[1]
+            rows_view = as_strided(blob, shape=(blob.size - width + 1, width), strides=(1, 1))
+            rows_view[starts[rows]] = records  # disjoint rows: a row copy per record
             channel_ids[rows] = channel.id
             channel.count += n
         self._flush_scalar_index()

@@ -29,3 +29,4 @@ float64 k_varphi          # current gain K_varphi
 uint32 gait_cycle         # gait cycles completed since the start of the session
 uint16 episode            # optimisation episode index
 uint16 flags              # bit field, meanings defined by gaitsym.hardware
+uint8 mode                # controller mode index: 0 zero-impedance, 1 fixed, 2 hil (gaitsym.control.controller.MODES)
