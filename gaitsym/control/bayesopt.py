@@ -32,8 +32,12 @@ proposal and the reported length scales are mapped back to raw units.
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from typing import TypeVar
 
 import numpy as np
 import pandas as pd
@@ -45,6 +49,12 @@ from scipy.stats import qmc
 
 from gaitsym.control._validate import check_choice, check_int, check_range
 from gaitsym.errors import ConfigError, InputError
+
+try:  # shipped with scikit-learn; see "single-threaded BLAS" in docs/bayesopt.md
+    from threadpoolctl import ThreadpoolController
+except ImportError:  # pragma: no cover - without it BLAS keeps its default thread count
+    ThreadpoolController = None
+_THREADPOOLS: list[object] = []  # the one controller, created on first use (library discovery is slow)
 
 __all__ = [
     "BayesOptConfig",
@@ -61,6 +71,32 @@ __all__ = [
 _LOG_2PI = math.log(2.0 * math.pi)
 _SQRT_HALF_PI = math.sqrt(0.5 * math.pi)
 _INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
+
+
+_F = TypeVar("_F", bound=Callable[..., object])
+
+
+def _single_threaded_blas(func: _F) -> _F:
+    """Run ``func`` with BLAS limited to one thread (restored afterwards).
+
+    The matrices here are at most a few dozen rows: BLAS threads only add hand-off cost, which
+    on a loaded 2-core machine made one BO iteration 5-10x slower (L-BFGS-B's own BLAS calls
+    waited on busy threads), and a threaded reduction may round differently with the core
+    count. One thread gives the same bytes on every machine.
+    """
+
+    @functools.wraps(func)
+    def wrapper(*args: object, **kwargs: object) -> object:
+        if ThreadpoolController is None:
+            ctx: contextlib.AbstractContextManager[object] = contextlib.nullcontext()
+        else:
+            if not _THREADPOOLS:
+                _THREADPOOLS.append(ThreadpoolController())
+            ctx = _THREADPOOLS[0].limit(limits=1, user_api="blas")  # type: ignore[attr-defined]
+        with ctx:
+            return func(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
 
 
 # --------------------------------------------------------------------------------------------
@@ -290,6 +326,7 @@ class GaussianProcess:
             raise InputError("GaussianProcess.fit: the kernel matrix was not positive definite at any start point")
         return GPHyperparameters.from_log_params(best_theta)
 
+    @_single_threaded_blas
     def fit(self, X: ArrayLike, y: ArrayLike) -> GPHyperparameters:
         """Condition on (X, y); fit the hyperparameters first if the GP was built with bounds."""
         Xa, ya = _as_xy(X, y)
@@ -622,6 +659,7 @@ class BayesianOptimizer:
         mean, std = gp.predict(u[None, :])
         return u, float(expected_improvement(mean, std, y_best_c, zeta)[0])
 
+    @_single_threaded_blas
     def propose(self, X: ArrayLike, y: ArrayLike) -> Proposal:
         """Fit the GP to (X, y) (raw units of A, y = observed objectives) and return the EI argmax."""
         cfg = self.config
@@ -661,6 +699,7 @@ class BayesianOptimizer:
             fallback=fallback,
         )
 
+    @_single_threaded_blas
     def posterior(self, X: ArrayLike, y: ArrayLike, points: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean and latent std at ``points`` (raw units, shape (m, 2)) of the GP
         fitted to (X, y) exactly as :meth:`propose` fits it."""
@@ -671,6 +710,7 @@ class BayesianOptimizer:
         mean, std = gp.predict(self.config.to_unit(pts))
         return mean + offset, std
 
+    @_single_threaded_blas
     def landscape(self, X: ArrayLike, y: ArrayLike, grid_points: int | None = None) -> Landscape:
         """Posterior mean, latent std and EI of the GP fitted to (X, y) on a grid over A."""
         n = self.config.grid_points if grid_points is None else grid_points
