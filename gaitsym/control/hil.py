@@ -35,15 +35,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from gaitsym.control._validate import check_int, check_range
 from gaitsym.control.bayesopt import BayesianOptimizer, BayesOptConfig, GPHyperparameters, Proposal
 from gaitsym.control.objective import ObjectiveConfig, finite_input, objective_terms
-from gaitsym.errors import ConfigError
+from gaitsym.errors import ConfigError, InputError
 
-__all__ = ["EpisodeResult", "HilConfig", "HilSchedule", "initial_design"]
+__all__ = ["EpisodeResult", "HilConfig", "HilSchedule", "Proposer", "initial_design"]
+
+
+class Proposer(Protocol):
+    """What the schedule needs from the optimiser (a :class:`BayesianOptimizer` by default)."""
+
+    def propose(self, X: ArrayLike, y: ArrayLike) -> Proposal: ...
 
 PHASE_INIT = "init"
 PHASE_BO = "bo"
@@ -174,11 +182,16 @@ class HilSchedule:
         config: HilConfig = HilConfig(),
         bayesopt: BayesOptConfig = BayesOptConfig(),
         objective: ObjectiveConfig = ObjectiveConfig(),
+        *,
+        optimizer: Proposer | None = None,
     ) -> None:
         self.config = config
         self.bayesopt_config = bayesopt
         self.objective_config = objective
         self._bo = BayesianOptimizer(bayesopt)
+        # the proposer may be replaced (tests script proposals; users may plug another
+        # acquisition); its proposals must lie in region A of ``bayesopt``
+        self._proposer: Proposer = self._bo if optimizer is None else optimizer
         self._design = initial_design(bayesopt, config.init_margin)
         self.reset()
 
@@ -309,9 +322,11 @@ class HilSchedule:
             nxt = self._init_point(n_obs)
         else:
             X, Y = self.observations
-            proposal = self._bo.propose(X, Y)
+            proposal = self._proposer.propose(X, Y)
             nxt = proposal.x_next
-            u = self.bayesopt_config.to_unit(np.array(nxt))
+            u = self.bayesopt_config.to_unit(np.array(nxt, dtype=float))
+            if not (np.all(np.isfinite(u)) and np.all(u >= -1e-9) and np.all(u <= 1.0 + 1e-9)):
+                raise InputError(f"HilSchedule: the optimiser proposed {tuple(nxt)!r}, outside region A")
             if self._last_proposal_unit is not None:
                 change = float(np.max(np.abs(u - self._last_proposal_unit)))
                 self._stable = self._stable + 1 if change < cfg.stop_tolerance else 0
