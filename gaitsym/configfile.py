@@ -7,12 +7,12 @@ does no I/O); this module only adds the file handling and its error messages.
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 from gaitsym.control.config import from_toml, to_toml, with_overrides
 from gaitsym.control.controller import ControllerConfig
 from gaitsym.errors import InputError
+from gaitsym.fileio import write_text_atomic
 
 
 def load_config(path: str | os.PathLike | None = None, overrides: list[str] | None = None) -> ControllerConfig:
@@ -32,22 +32,4 @@ def load_config(path: str | os.PathLike | None = None, overrides: list[str] | No
 
 def save_config(config: ControllerConfig, path: str | os.PathLike) -> None:
     """Write the full configuration as TOML, atomically (never a half-written file)."""
-    write_text_atomic(Path(path), to_toml(config))
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to a temporary file beside ``path`` and rename it into place."""
-    write_bytes_atomic(path, text.encode("utf-8"))
-
-
-def write_bytes_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path`` and rename it into place."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent or ".")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_text_atomic(path, to_toml(config))

@@ -26,7 +26,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 from gaitsym.errors import InputError
+from gaitsym.fileio import write_bytes_atomic
 
 # --------------------------------------------------------------------------------------------
 # Vocabulary
@@ -857,30 +857,6 @@ def render_values_csv(values: pd.DataFrame) -> str:
 # --------------------------------------------------------------------------------------------
 # Output files
 # --------------------------------------------------------------------------------------------
-
-
-def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and
-    ``os.replace``, so an interrupted run never leaves a half-written file."""
-    path = Path(path)
-    tmp = None
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-        tmp = None
-    except OSError as exc:
-        raise InputError(
-            f"{path}: cannot write ({exc.strerror or exc}); check the folder's permissions "
-            "and free space, or choose another --out"
-        ) from None
-    finally:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
 
 
 REPORT_FILES: tuple[str, ...] = ("table1.csv", "table1.tex", "stats.json", "stats.md", "values.csv")

@@ -64,7 +64,11 @@ class ReplayHardware:
         tick_imu_seq: np.ndarray | None = None,
         tick_enc_seq: np.ndarray | None = None,
         tick_mode: np.ndarray | None = None,
+        report_arrivals: bool = False,
     ) -> None:
+        """``report_arrivals`` (open-loop association only): :meth:`arrived` returns the
+        samples stamped since the previous tick, as a live driver would, so the run can be
+        recorded into a new log (tests and CSV conversion use this)."""
         n = len(tick_t_ns)
         self.streams = streams
         if tick_imu_seq is None:
@@ -99,6 +103,13 @@ class ReplayHardware:
             change = np.ones(len(modes), bool)
             change[1:] = modes[1:] != modes[:-1]
             self._cmd = [MODES[int(m)] if c else None for m, c in zip(modes.tolist(), change.tolist())]
+        self._arrivals = None
+        if report_arrivals:
+            if tick_imu_seq is not None:
+                raise ValueError("report_arrivals needs the open-loop association (no logged ticks)")
+            self._arrivals = (self._arrived_rows(imu_rows[complete], len(streams.imu_t_ns)),
+                              self._arrived_rows(enc_rows[complete], len(streams.enc_t_ns))
+                              if streams.has_encoders else None)
         self._i = -1
         self.torque_commands: list[float] = []
 
@@ -122,7 +133,27 @@ class ReplayHardware:
         return self._imu[self._i], self._enc[self._i]
 
     def arrived(self) -> tuple[Sequence[ImuSample], Sequence[EncoderSample]]:
-        return (), ()  # already in the log
+        if self._arrivals is None:
+            return (), ()  # already in the log
+        imu_bounds, enc_bounds = self._arrivals
+        st = self.streams
+        a, b = imu_bounds[self._i]
+        imu = [ImuSample(*v) for v in zip(st.imu_seq[a:b].tolist(), st.imu_t_ns[a:b].tolist(),
+                                          st.hip_left_rad[a:b].tolist(), st.hip_right_rad[a:b].tolist())]
+        enc: list[EncoderSample] = []
+        if enc_bounds is not None:
+            a, b = enc_bounds[self._i]
+            enc = [EncoderSample(*v) for v in zip(st.enc_seq[a:b].tolist(), st.enc_t_ns[a:b].tolist(),
+                                                  st.theta_rad[a:b].tolist(), st.q_rad[a:b].tolist())]
+        return imu, enc
+
+    @staticmethod
+    def _arrived_rows(rows: np.ndarray, n_samples: int) -> list[tuple[int, int]]:
+        """Per tick, the row range [a, b) of samples that arrived since the previous tick."""
+        newest = np.maximum.accumulate(np.where(rows >= 0, rows, -1))
+        end = newest + 1
+        start = np.concatenate([[0], end[:-1]])
+        return list(zip(start.tolist(), end.tolist()))
 
     def write_torque(self, tau_m_nm: float) -> None:
         self.torque_commands.append(tau_m_nm)

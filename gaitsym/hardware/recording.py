@@ -1,0 +1,128 @@
+"""Recorders for the control loop: into an MCAP session log, or into memory.
+
+:class:`LogRecorder` adapts :class:`gaitsym.logs.recorder.Recorder` to the loop's
+:class:`~gaitsym.hardware.base.Recorder` protocol. It buffers samples and ticks and writes
+them in batches (one batch per second of ticks by default), which is what keeps recording
+cheap next to the controller; messages are ordered by stamp either way.
+
+:class:`TickCollector` keeps the ticks in memory as columns (the replay compares them with
+the logged ones).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from gaitsym.control.controller import TickOutput
+from gaitsym.control.hil import EpisodeResult
+from gaitsym.hardware.base import EncoderSample, ImuSample
+from gaitsym.logs import topics
+from gaitsym.logs.recorder import Recorder as McapRecorder
+
+TICK_FIELDS = TickOutput._fields
+"""Fields of a tick as logged, in TickOutput order (``t_ns`` is the message's ``stamp_ns``)."""
+
+
+def tick_columns(rows: list[tuple], imu_seq: list[int], enc_seq: list[int]) -> dict[str, np.ndarray]:
+    """Column arrays of buffered ticks, named as the ControllerTick message fields."""
+    cols = {("stamp_ns" if k == "t_ns" else k): np.array(v) for k, v in zip(TICK_FIELDS, zip(*rows))}
+    cols["imu_seq"] = np.array(imu_seq, dtype=np.uint32)
+    cols["enc_seq"] = np.array(enc_seq, dtype=np.uint32)
+    return cols
+
+
+def episode_fields(result: EpisodeResult, stamp_ns: int, gait_cycle: int) -> dict[str, object]:
+    """The BoEpisode message of one HIL episode."""
+    hyper = result.hyperparameters
+    l1, l2 = hyper.length_scales if hyper is not None else (0.0, 0.0)
+    return {
+        "stamp_ns": stamp_ns,
+        "episode": result.index,
+        "initial": result.phase == "init",
+        "converged": result.converged,
+        "gait_cycle": gait_cycle,
+        "k_theta": result.k_theta,
+        "k_varphi": result.k_varphi,
+        "objective": result.objective,
+        "next_k_theta": result.next_k_theta,
+        "next_k_varphi": result.next_k_varphi,
+        "expected_improvement": 0.0 if result.proposal is None else result.ei_max,
+        "gp_sigma": hyper.sigma if hyper is not None else 0.0,
+        "gp_sigma_noise": hyper.sigma_noise if hyper is not None else 0.0,
+        "gp_length_scale_1": l1,
+        "gp_length_scale_2": l2,
+    }
+
+
+class LogRecorder:
+    """Record the loop into an MCAP log (samples, ticks, BO episodes)."""
+
+    def __init__(self, log: McapRecorder, batch_ticks: int = 250) -> None:
+        self.log = log
+        self.batch_ticks = batch_ticks
+        self._imu: list[ImuSample] = []
+        self._enc: list[EncoderSample] = []
+        self._ticks: list[tuple] = []
+        self._imu_seq: list[int] = []
+        self._enc_seq: list[int] = []
+
+    def samples(self, imu: Sequence[ImuSample], enc: Sequence[EncoderSample]) -> None:
+        self._imu.extend(imu)
+        self._enc.extend(enc)
+
+    def tick(self, out: TickOutput, imu_seq: int, enc_seq: int) -> None:
+        self._ticks.append(out)
+        self._imu_seq.append(imu_seq)
+        self._enc_seq.append(enc_seq)
+        if len(self._ticks) >= self.batch_ticks:
+            self.flush()
+
+    def episode(self, result: EpisodeResult) -> None:
+        self.flush()  # keep stamp order: the episode ends at the last tick written
+        last = self._last_tick
+        self.log.write(topics.TOPIC_BO_EPISODE, **episode_fields(result, last.t_ns, last.gait_cycle))
+
+    def flush(self) -> None:
+        """Write what is buffered."""
+        batch: dict[str, dict[str, object]] = {}
+        if self._imu:
+            seq, t, left, right = zip(*self._imu)
+            batch[topics.TOPIC_HIP_ANGLES] = {"stamp_ns": np.array(t, np.int64), "seq": np.array(seq, np.uint32),
+                                              "left_rad": np.array(left), "right_rad": np.array(right)}
+        if self._enc:
+            seq, t, theta, q = zip(*self._enc)
+            batch[topics.TOPIC_SEA_STATE] = {"stamp_ns": np.array(t, np.int64), "seq": np.array(seq, np.uint32),
+                                             "theta_rad": np.array(theta), "q_rad": np.array(q)}
+        if self._ticks:
+            batch[topics.TOPIC_CONTROLLER_TICK] = tick_columns(self._ticks, self._imu_seq, self._enc_seq)
+            self._last_tick = self._ticks[-1]
+        if batch:
+            self.log.write_batch(batch)
+        self._imu, self._enc, self._ticks, self._imu_seq, self._enc_seq = [], [], [], [], []
+
+
+class TickCollector:
+    """Keep the loop's ticks (and episodes) in memory."""
+
+    def __init__(self) -> None:
+        self.rows: list[tuple] = []
+        self.episodes: list[EpisodeResult] = []
+
+    def samples(self, imu: Sequence[ImuSample], enc: Sequence[EncoderSample]) -> None:
+        pass
+
+    def tick(self, out: TickOutput, imu_seq: int, enc_seq: int) -> None:
+        self.rows.append(out)
+
+    def episode(self, result: EpisodeResult) -> None:
+        self.episodes.append(result)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The collected ticks as column arrays (TickOutput field names); empties the buffer."""
+        if not self.rows:
+            return {k: np.array([]) for k in TICK_FIELDS}
+        cols = {k: np.array(v) for k, v in zip(TICK_FIELDS, zip(*self.rows))}
+        self.rows = []
+        return cols
