@@ -329,6 +329,20 @@ class LogReader:
         wanted = None if topics is None else set(topics)
         yield from self._scan(wanted, decode)
 
+    def iter_chunks(self, topics: Iterable[str] | None = None) -> Iterator[dict[str, Block]]:
+        """Like :meth:`iter_blocks`, grouped: one ``{topic: Block}`` per chunk that holds any
+        of ``topics``. Memory is bounded by one chunk."""
+        group: dict[str, Block] = {}
+        current = None
+        for block in self.iter_blocks(topics):
+            if block.chunk != current and group:
+                yield group
+                group = {}
+            current = block.chunk
+            group[block.topic] = block
+        if group:
+            yield group
+
     def scan(self) -> ScanResult:
         """Scan the whole file without decoding messages: counts, times, damage."""
         for _ in self._scan(set(), False):
@@ -455,6 +469,7 @@ class LogReader:
     def _scan(self, wanted: set[str] | None, decode: bool) -> Iterator[Block]:
         self.counts, self.first_time, self.last_time = {}, {}, {}
         self.compressions, self.chunk_count = set(), 0
+        self.metadata, self.attachment_count = {}, 0
         f = self._file
         f.seek(8)
         pos = 8
@@ -691,11 +706,14 @@ class LogReader:
             if count % 16 or 6 + count > len(body):
                 return None
             parts.append(np.frombuffer(body, dtype="<u8", count=count // 8, offset=6)[1::2])
-        offsets = np.sort(np.concatenate(parts)).astype(np.int64)
+        raw_offsets = np.sort(np.concatenate(parts))
+        if raw_offsets.size == 0 or int(raw_offsets[-1]) + 31 > len(data):
+            return None
+        offsets = raw_offsets.astype(np.int64)
         if offsets.size > 1 and np.any(offsets[1:] == offsets[:-1]):
             return None
         size = len(data)
-        if offsets.size == 0 or offsets[-1] + 31 > size:
+        if offsets.size == 0 or offsets[0] < 0 or offsets[-1] + 31 > size:
             return None
         buf = np.frombuffer(data, dtype=np.uint8)
         if np.any(buf[offsets] != 0x05):
@@ -852,7 +870,7 @@ def _make_decoder(name: str, encoding: str, data: bytes) -> _Decoder:
 def message_to_dict(message: Any) -> Any:
     """An mcap-ros2-support message object as plain dicts/lists (recursively)."""
     slots = getattr(type(message), "__slots__", None)
-    if slots and not isinstance(message, (str, bytes)):
+    if slots is not None and not isinstance(message, (str, bytes, list, tuple)):
         return {name: message_to_dict(getattr(message, name)) for name in slots}
     if isinstance(message, list):
         return [message_to_dict(item) for item in message]
