@@ -18,10 +18,10 @@ uses (defaults: ``LHJC/RHJC``, else Plug-in Gait's segment origins ``LFEP``/``LF
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from gaitsym.biomech.subject import read_toml
 from gaitsym.errors import InputError
 
 __all__ = ["MarkerSet", "PLUG_IN_GAIT", "load_marker_set", "POINT_NAMES"]
@@ -55,13 +55,7 @@ PLUG_IN_GAIT = MarkerSet("Plug-in Gait lower body", {p: p for p in POINT_NAMES},
 def load_marker_set(path: str | Path) -> MarkerSet:
     """Read a marker-set mapping file (TOML, see the module docstring)."""
     where = str(path)
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise InputError(f"{where}: marker-set file not found; check the path") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{where}: not valid TOML ({exc})") from None
+    data = read_toml(path, "marker-set file")
     pts = data.get("points")
     if not isinstance(pts, dict) or not pts:
         raise InputError(f"{where}: a marker-set file needs a [points] table mapping "

@@ -49,6 +49,7 @@ class LowerBodyModel:
     rate_hz: float
     pelvis_origin: np.ndarray
     pelvis: np.ndarray
+    sacrum: np.ndarray
     left: SideModel
     right: SideModel
     hip_centre_method: str
@@ -166,6 +167,6 @@ def lower_body_model(
         foot = km.foot_frame(ajc, toe, shank)
         sides[s] = SideModel(hips[s], kjc, ajc, toe, heel, thigh, shank, foot,
                              km.hip_angles_deg(pelvis, thigh, s))
-    return LowerBodyModel(trial.point_rate_hz, origin, pelvis, sides["left"], sides["right"],
+    return LowerBodyModel(trial.point_rate_hz, origin, pelvis, sacrum, sides["left"], sides["right"],
                           hip_centre if joint_centres == "computed" else "file", joint_centres,
                           inter_asis)

@@ -79,16 +79,21 @@ def _positive(value: Any, where: str, name: str) -> float | None:
     return v
 
 
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """Parse a TOML file; a missing file or bad syntax is one InputError line."""
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise InputError(f"{path}: {what} not found; check the path") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: {what} is not valid TOML ({exc})") from None
+
+
 def load_subject(path: str | Path) -> Subject:
     """Read and check a subject TOML file."""
     where = str(path)
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise InputError(f"{where}: subject file not found; check the path") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{where}: not valid TOML ({exc})") from None
+    data = read_toml(path, "subject file")
     known = {"id", "body_mass_kg", "height_m", "impaired_side", "marker_diameter_mm",
              "inter_asis_distance_mm", "left", "right"}
     unknown = sorted(set(data) - known)

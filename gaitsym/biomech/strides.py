@@ -1,0 +1,163 @@
+"""The stride table: one row per stride (strike to next strike of the same side).
+
+Columns (a contract, see docs/biomechanics.md):
+``stride, side, start_frame, end_frame, start_s, end_s, duration_s, foot_off_pct,
+event_source, plate, crossover, usable, kinetics_usable, peak_flexion_deg,
+peak_flexion_pct, peak_extension_deg, peak_extension_pct, rom_deg,
+peak_flexion_moment_nm_per_kg, peak_flexion_moment_pct``.
+
+Percentages are of the gait cycle: ``100 * (frame - start_frame) / (end_frame -
+start_frame)``. ``peak_extension_deg`` is the minimum of the hip flexion angle (negative
+when the hip is extended). ``usable``: both strikes and the foot off found, the duration
+within 0.6-1.6x the side's median and no missing hip angle in the stride.
+``kinetics_usable``: also the strike and foot off of this stance seen by the same plate, no
+crossover, and the other foot not on that plate during the stance.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from gaitsym.biomech.c3d import C3DTrial
+from gaitsym.biomech.events import EventTable, foot_over_plate
+from gaitsym.biomech.model import SIDES, LowerBodyModel
+
+__all__ = ["stride_table", "STRIDE_COLUMNS", "stance_mask"]
+
+STRIDE_COLUMNS = [
+    "stride", "side", "start_frame", "end_frame", "start_s", "end_s", "duration_s",
+    "foot_off_pct", "event_source", "plate", "crossover", "usable", "kinetics_usable",
+    "peak_flexion_deg", "peak_flexion_pct", "peak_extension_deg", "peak_extension_pct",
+    "rom_deg", "peak_flexion_moment_nm_per_kg", "peak_flexion_moment_pct",
+]
+
+
+def _loaded(trial: C3DTrial, plate: int, frame: int, low_n: float) -> bool:
+    ratio = int(round(trial.analog_rate_hz / trial.point_rate_hz))
+    fz = trial.plates[plate].force_n[:, 2]
+    k = min(frame * ratio, fz.size - 1)
+    return bool(fz[k] > low_n)
+
+
+def _stances(events: EventTable, side: str) -> list[tuple[int, int, pd.Series, pd.Series]]:
+    r = events.rows
+    own = r[r.side == side].sort_values("frame", kind="stable")
+    out = []
+    strikes = own[own.event == "strike"]
+    for _, hs in strikes.iterrows():
+        offs = own[(own.event == "off") & (own.frame > hs.frame)]
+        nxt = strikes[strikes.frame > hs.frame]
+        if offs.empty:
+            continue
+        to = offs.iloc[0]
+        if not nxt.empty and to.frame >= nxt.iloc[0].frame:
+            continue
+        out.append((int(hs.frame), int(to.frame), hs, to))
+    return out
+
+
+def stance_mask(events: EventTable, n_frames: int, side: str) -> np.ndarray:
+    """Per frame, the plate whose force belongs to this foot (-1: none).
+
+    A stance whose strike and foot off were both seen by the same plate gets that plate's
+    whole contact: from the strike to the last sample above the low threshold (past the
+    foot-off event, which is where the force falls through the high threshold)."""
+    plate = np.full(n_frames, -1, dtype=int)
+    for hs_f, to_f, hs, to in _stances(events, side):
+        if not (hs.source == "force" and to.source == "force" and hs.plate == to.plate):
+            continue
+        end = to_f
+        for c in events.contacts:
+            if c.plate == hs.plate and c.start_frame == hs_f:
+                end = max(to_f, c.run_end_sample // events.ratio)
+                break
+        plate[hs_f:min(end, n_frames - 1) + 1] = int(hs.plate)
+    return plate
+
+
+def stride_table(trial: C3DTrial, model: LowerBodyModel, events: EventTable,
+                 hip_moment_nm_per_kg: dict[str, np.ndarray] | None = None, *,
+                 low_n: float = 20.0) -> pd.DataFrame:
+    """The stride table of one trial (see the module docstring for the columns)."""
+    rows: list[dict] = []
+    r = events.rows
+    rate = trial.point_rate_hz
+    stances = {s: _stances(events, s) for s in SIDES}
+    for side in SIDES:
+        other = "right" if side == "left" else "left"
+        strikes = r[(r.side == side) & (r.event == "strike")].sort_values("frame")
+        frames = strikes.frame.to_numpy()
+        for i in range(len(frames) - 1):
+            a, b = int(frames[i]), int(frames[i + 1])
+            hs, hs2 = strikes.iloc[i], strikes.iloc[i + 1]
+            offs = r[(r.side == side) & (r.event == "off") & (r.frame > a) & (r.frame < b)]
+            to = offs.iloc[0] if len(offs) == 1 else None
+            srcs = {hs.source, hs2.source} | ({to.source} if to is not None else set())
+            source = srcs.pop() if len(srcs) == 1 else "mixed"
+            crossover = False
+            for ev in (hs, to):
+                if ev is None or ev.source != "kinematic" or not trial.plates:
+                    continue
+                # a kinematic event while a plate under this foot is loaded: a crossover
+                if any(_loaded(trial, p.index, int(ev.frame), low_n)
+                       and foot_over_plate(model, side, p, int(ev.frame))
+                       for p in trial.plates):
+                    crossover = True
+            plate = int(hs.plate) if (to is not None and hs.source == "force"
+                                      and to.source == "force" and hs.plate == to.plate) else -1
+            if plate >= 0 and to is not None:
+                for o_hs, o_to, ohs, oto in stances[other]:
+                    if o_to < a or o_hs > int(to.frame):
+                        continue
+                    if (ohs.plate == plate and ohs.source == "force") or \
+                            (oto.plate == plate and oto.source == "force"):
+                        crossover = True
+            flex = model.side(side).hip_angles_deg[a:b + 1, 0]
+            rows.append(dict(
+                side=side, start_frame=a, end_frame=b, start_s=a / rate, end_s=b / rate,
+                duration_s=(b - a) / rate,
+                foot_off_pct=100.0 * (int(to.frame) - a) / (b - a) if to is not None else np.nan,
+                event_source=source, plate=plate, crossover=crossover,
+                _complete=to is not None and not np.isnan(flex).any(),
+                _flex=flex,
+                _mom=(hip_moment_nm_per_kg[side][a:b + 1]
+                      if hip_moment_nm_per_kg is not None else None),
+            ))
+    out = []
+    for side in SIDES:
+        side_rows = [x for x in rows if x["side"] == side]
+        if not side_rows:
+            continue
+        med = float(np.median([x["duration_s"] for x in side_rows]))
+        for x in side_rows:
+            ok_len = 0.6 * med <= x["duration_s"] <= 1.6 * med
+            usable = bool(x["_complete"] and ok_len)
+            kin_ok = bool(usable and x["plate"] >= 0 and not x["crossover"])
+            flex = x["_flex"]
+            n = len(flex) - 1
+            pct = lambda j: 100.0 * j / n  # noqa: E731
+            if np.isnan(flex).all():
+                pf = pe = pfp = pep = np.nan
+            else:
+                jf, je = int(np.nanargmax(flex)), int(np.nanargmin(flex))
+                pf, pe, pfp, pep = flex[jf], flex[je], pct(jf), pct(je)
+            pm = pmp = np.nan
+            mom = x["_mom"]
+            if kin_ok and mom is not None and not np.isnan(mom).all():
+                jm = int(np.nanargmax(mom))
+                pm, pmp = float(mom[jm]), pct(jm)
+            out.append(dict(
+                side=side, start_frame=x["start_frame"], end_frame=x["end_frame"],
+                start_s=x["start_s"], end_s=x["end_s"], duration_s=x["duration_s"],
+                foot_off_pct=x["foot_off_pct"], event_source=x["event_source"],
+                plate=x["plate"], crossover=x["crossover"], usable=usable,
+                kinetics_usable=kin_ok, peak_flexion_deg=float(pf), peak_flexion_pct=float(pfp),
+                peak_extension_deg=float(pe), peak_extension_pct=float(pep),
+                rom_deg=float(pf - pe), peak_flexion_moment_nm_per_kg=pm,
+                peak_flexion_moment_pct=pmp,
+            ))
+    df = pd.DataFrame(out, columns=[c for c in STRIDE_COLUMNS if c != "stride"])
+    df = df.sort_values(["start_frame", "side"], kind="stable").reset_index(drop=True)
+    df.insert(0, "stride", np.arange(len(df), dtype=int))
+    return df
