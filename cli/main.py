@@ -14,6 +14,7 @@ from gaitsym.errors import GaitsymError
 VERBS: dict[str, tuple[str, str]] = {
     "inspect": ("inspect", "describe an MCAP log: channels, counts, rates, damage, replayability"),
     "stats": ("stats", "Table I, the Kruskal-Wallis/post-hoc statistics and the results figure"),
+    "trial": ("trial", "hip angles, gait events, strides and hip moments of one C3D trial"),
 }
 
 
