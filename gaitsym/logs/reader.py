@@ -36,21 +36,16 @@ from numpy.lib.stride_tricks import sliding_window_view
 from gaitsym.errors import InputError
 from gaitsym.logs import schema as _schema
 from gaitsym.logs import topics as _topics
+from gaitsym.logs._records import MAGIC, RECORD_HEAD
 from gaitsym.logs.cdr import HEADER_SIZE, FixedLayout
 
-MAGIC = b"\x89MCAP0\r\n"
 _OP = {"header": 0x01, "footer": 0x02, "schema": 0x03, "channel": 0x04, "message": 0x05,
        "chunk": 0x06, "message_index": 0x07, "chunk_index": 0x08, "attachment": 0x09,
        "statistics": 0x0B, "metadata": 0x0C, "data_end": 0x0F}
 _OP_NAMES = {value: key for key, value in _OP.items()} | {
     0x0A: "attachment_index", 0x0D: "metadata_index", 0x0E: "summary_offset"}
 _FOOTER_BYTES = 1 + 8 + 20
-_RECORD_HEAD = np.dtype({
-    "names": ["op", "length", "channel", "sequence", "log_time", "publish_time"],
-    "formats": ["u1", "<u8", "<u2", "<u4", "<u8", "<u8"],
-    "offsets": [0, 1, 9, 11, 15, 23],
-    "itemsize": 31,
-})
+_RECORD_HEAD = RECORD_HEAD
 _UNCHUNKED_BATCH = 4096
 _unpack_head = struct.Struct("<BQ").unpack_from
 

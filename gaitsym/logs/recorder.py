@@ -44,18 +44,11 @@ from mcap.data_stream import RecordBuilder
 from gaitsym.errors import InputError
 from gaitsym.logs import schema as _schema
 from gaitsym.logs import topics as _topics
+from gaitsym.logs._records import MAGIC, OP_MESSAGE, OP_MESSAGE_INDEX, RECORD_HEAD
 from gaitsym.logs.cdr import FixedLayout, TemplateLayout, CDR_LE_HEADER
 
-MAGIC = b"\x89MCAP0\r\n"
-_OP_MESSAGE = 0x05
-_OP_MESSAGE_INDEX = 0x07
-#: Message record prefix: opcode, record length, channel id, sequence, log time, publish time.
-_RECORD_HEAD = np.dtype({
-    "names": ["op", "length", "channel", "sequence", "log_time", "publish_time"],
-    "formats": ["u1", "<u8", "<u2", "<u4", "<u8", "<u8"],
-    "offsets": [0, 1, 9, 11, 15, 23],
-    "itemsize": 31,
-})
+_RECORD_HEAD = RECORD_HEAD
+_OP_MESSAGE, _OP_MESSAGE_INDEX = OP_MESSAGE, OP_MESSAGE_INDEX
 _HEAD = _RECORD_HEAD.itemsize
 _MAX_TIME = np.iinfo(np.uint64).max
 
