@@ -64,7 +64,8 @@ def angular_velocity(frame: np.ndarray, rate_hz: float) -> np.ndarray:
                            w[:, 1, 0] - w[:, 0, 1]], axis=1)
 
 
-def _proximal_wrench(seg: Segment, rate_hz: float, f_ext: np.ndarray, m_ext: np.ndarray):
+def _proximal_wrench(seg: Segment, rate_hz: float, f_ext: np.ndarray, m_ext: np.ndarray,
+                     gravity: np.ndarray):
     dt = 1.0 / rate_hz
     acc = np.gradient(np.gradient(seg.com, dt, axis=0), dt, axis=0)
     w = angular_velocity(seg.frame, rate_hz)
@@ -73,21 +74,27 @@ def _proximal_wrench(seg: Segment, rate_hz: float, f_ext: np.ndarray, m_ext: np.
     ig = np.einsum("nij,j,nkj->nik", seg.frame, seg.inertia_kgm2, seg.frame)
     iw = np.einsum("nij,nj->ni", ig, w)
     dh = np.einsum("nij,nj->ni", ig, alpha) + np.cross(w, iw)
-    lin = seg.mass_kg * (acc - GRAVITY)
+    lin = seg.mass_kg * (acc - gravity)
     f_p = lin - f_ext
     m_p = dh + np.cross(seg.com, lin) - m_ext
     return f_p, m_p
 
 
 def newton_euler_chain(segments: list[Segment], rate_hz: float, grf_n: np.ndarray,
-                       grf_moment_origin_nm: np.ndarray) -> list[JointLoad]:
+                       grf_moment_origin_nm: np.ndarray, *,
+                       gravity: np.ndarray = GRAVITY) -> list[JointLoad]:
     """Joint loads at each segment's proximal joint, distal segment first (foot, shank,
     thigh -> ankle, knee, hip). ``grf_moment_origin_nm`` is the ground reaction's moment
-    about the global origin (COP x F + free moment); both are zero off the ground."""
+    about the global origin (COP x F + free moment); both are zero off the ground.
+    ``gravity`` is the acceleration of gravity in the global frame (default z up).
+
+    Every load includes all the segments before it in the list, so a branched limb (e.g.
+    toes and calcaneus) gives the right load at the last joint when its bodies are listed
+    distal first."""
     f_ext, m_ext = grf_n, grf_moment_origin_nm
     out = []
     for seg in segments:
-        f_p, m_p = _proximal_wrench(seg, rate_hz, f_ext, m_ext)
+        f_p, m_p = _proximal_wrench(seg, rate_hz, f_ext, m_ext, np.asarray(gravity, float))
         out.append(JointLoad(f_p, m_p - np.cross(seg.proximal, f_p)))
         f_ext, m_ext = -f_p, -m_p
     return out
