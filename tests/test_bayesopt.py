@@ -252,8 +252,7 @@ def test_config_is_toml_serialisable():
 
     cfg = BayesOptConfig()
     text = tomli_w.dumps({"bayesopt": cfg.to_dict()})
-    back = tomllib.loads(text)["bayesopt"]
-    back = {k: tuple(v) if isinstance(v, list) else v for k, v in back.items()}
+    back = tomllib.loads(text)["bayesopt"]  # TOML arrays come back as lists: accepted as is
     assert BayesOptConfig(**back) == cfg
 
 

@@ -657,7 +657,7 @@ class BayesianOptimizer:
         res = minimize(neg_ei, u0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0), (0.0, 1.0)])
         u = np.clip(res.x, 0.0, 1.0)
         mean, std = gp.predict(u[None, :])
-        return u, float(expected_improvement(mean, std, y_best_c, zeta)[0])
+        return u, float(np.asarray(expected_improvement(mean, std, y_best_c, zeta))[0])
 
     @_single_threaded_blas
     def propose(self, X: ArrayLike, y: ArrayLike) -> Proposal:
@@ -666,7 +666,7 @@ class BayesianOptimizer:
         gp, offset, y_best = self._fit(X, y)
         y_best_c = y_best - offset
         mean, std = gp.predict(self._grid)
-        ei = expected_improvement(mean, std, y_best_c, cfg.zeta)
+        ei = np.asarray(expected_improvement(mean, std, y_best_c, cfg.zeta))
         i_mean = int(np.argmax(mean))
         fallback = not bool(np.max(ei) > 0.0)
         if fallback:
