@@ -12,6 +12,7 @@ from gaitsym.errors import GaitsymError
 
 # verb -> (module under gaitsym.cli, one-line help). Later verbs plug in here.
 VERBS: dict[str, tuple[str, str]] = {
+    "replay": ("replay", "re-run the controller on a session log and verify it reproduces what ran"),
     "inspect": ("inspect", "describe an MCAP log: channels, counts, rates, damage, replayability"),
     "stats": ("stats", "Table I, the Kruskal-Wallis/post-hoc statistics and the results figure"),
     "trial": ("trial", "hip angles, gait events, strides and hip moments of one C3D trial"),

@@ -19,6 +19,7 @@ changed assistance is not in the log.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
@@ -32,7 +33,7 @@ from gaitsym.control.controller import FLAG_HIL_CONVERGED, MODES, AANController,
 from gaitsym.control.hil import EpisodeResult
 from gaitsym.errors import InputError
 from gaitsym.hardware.base import run
-from gaitsym.hardware.recording import TICK_FIELDS, TickCollector, tick_columns
+from gaitsym.hardware.recording import TICK_FIELDS, TickCollector
 from gaitsym.hardware.replay import ReplayHardware, SensorStreams, open_loop_ticks
 from gaitsym.logs import topics
 from gaitsym.logs.reader import Damage, LogReader
@@ -269,20 +270,22 @@ def replay_log(
     path: str | Path,
     config: ControllerConfig | None = None,
     overrides: list[str] | None = None,
-    table: Callable[[dict[str, np.ndarray], dict[str, np.ndarray] | None], None] | None = None,
-    out: Callable[[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, np.ndarray] | None], None] | None = None,
+    table_path: str | Path | None = None,
+    out_path: str | Path | None = None,
     progress: ProgressFn | None = None,
 ) -> ReplayResult:
     """Replay a gaitsym/ROS 2 MCAP log (see the module docstring).
 
     ``config`` replaces the log's controller configuration and ``overrides``
     (``section.key=value``) are applied on top: either makes the replay counterfactual.
-    ``table(replayed_columns, logged_columns_or_None)`` and
-    ``out(sensor_columns, replayed_columns, logged_columns)`` receive each replayed chunk
-    (for ``--table`` and ``--out``). ``progress(bytes_done, file_bytes)`` is called per chunk.
+    ``table_path`` (.csv or .parquet) gets one row per replayed tick; ``out_path`` an MCAP
+    with the logged streams and ticks plus the replayed ticks and episodes. Both are written
+    atomically while streaming. ``progress(bytes_done, file_bytes)`` is called per chunk.
     """
+    from gaitsym.replay_outputs import ReplayLogWriter, TableWriter
+
     notes: list[str] = []
-    with LogReader(path) as reader:
+    with contextlib.ExitStack() as outputs, LogReader(path) as reader:
         info = reader.read_session_info()
         logged_cfg = _config_from_session(info, notes)
         cfg = config if config is not None else logged_cfg
@@ -296,106 +299,121 @@ def replay_log(
                 "replay needs the thigh-IMU stream (see `gaitsym inspect`)")
         sea_topic = _topic_by_type(reader, topics.TOPICS[topics.TOPIC_SEA_STATE])
         tick_topic = _topic_by_type(reader, topics.TOPICS[topics.TOPIC_CONTROLLER_TICK])
+        bo_topic = _topic_by_type(reader, topics.TOPICS[topics.TOPIC_BO_EPISODE])
         for t in (hip_topic, sea_topic, tick_topic):
             if t is not None:
                 channel_id = next(c.id for c in reader.channels.values() if c.topic == t)
                 err = reader.decoder_error(channel_id)
                 if err:
                     raise InputError(f"{path}: topic {t} cannot be decoded: {err}")
+        table = outputs.enter_context(TableWriter(table_path)) if table_path else None
         if tick_topic is None:
-            return _open_loop_from_log(reader, path, cfg, hip_topic, sea_topic, info, notes, table, progress)
-
-        controller = AANController(cfg)
-        collector = TickCollector()
-        comparator = _Comparator()
-        milestones = _Milestones()
-        imu, enc = _Buffer(), _Buffer()
-        pending: list[np.ndarray] = []
-        ticks = gaps = 0
-        first_t = last_t = None
-        wanted = [t for t in (hip_topic, sea_topic, tick_topic) if t is not None]
-
-        def process(tick_block: np.ndarray) -> None:
-            nonlocal ticks, gaps, first_t, last_t
-            streams = _streams(imu, enc)
-            hw = ReplayHardware(streams, tick_block["stamp_ns"], tick_block["imu_seq"],
-                                tick_block["enc_seq"] if sea_topic is not None else None,
-                                tick_block["mode"] if "mode" in tick_block.dtype.names else None)
-            run(controller, hw, collector)
-            replayed = collector.columns()
-            milestones.update(replayed)
-            logged_all = {n: tick_block[n] for n in tick_block.dtype.names}
-            logged = {n: v[hw.tick_index] for n, v in logged_all.items()}
-            gaps += len(hw.gap_ticks)
-            if len(logged["stamp_ns"]):
-                comparator.compare(logged, replayed)
-                ticks += len(logged["stamp_ns"])
-                first_t = int(logged["stamp_ns"][0]) if first_t is None else first_t
-                last_t = int(logged["stamp_ns"][-1])
-            if table is not None:
-                table(replayed, logged)
-            if out is not None:
-                out(streams_window(streams, logged_all), replayed, logged_all)
-
-        sent: dict[str, int] = {"imu": -1, "enc": -1}
-
-        def streams_window(streams: SensorStreams, logged_all: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-            """Samples not yet handed to ``out`` up to the last tick of this block."""
-            if not len(logged_all["stamp_ns"]):
-                return {}
-            end_t = int(logged_all["stamp_ns"][-1])
-            result = {}
-            for key, t, cols in (("imu", streams.imu_t_ns, ("seq", "left_rad", "right_rad")),
-                                 ("enc", streams.enc_t_ns, ("seq", "theta_rad", "q_rad"))):
-                if t is None:
-                    continue
-                lo = int(np.searchsorted(t, sent[key], side="right"))
-                hi = int(np.searchsorted(t, end_t, side="right"))
-                buf = imu if key == "imu" else enc
-                result[key] = {"stamp_ns": t[lo:hi], **{c: buf.get(c)[lo:hi] for c in cols}}
-                if hi > lo:
-                    sent[key] = int(t[hi - 1])
-            return result
-
+            if out_path:
+                raise InputError(f"{path}: --out needs logged controller ticks to put the replay beside")
+            return _open_loop_from_log(reader, path, cfg, hip_topic, sea_topic, info, notes, table)
+        out = outputs.enter_context(ReplayLogWriter(out_path, info, cfg)) if out_path else None
+        job = _VerifiedReplay(cfg, hip_topic, sea_topic, tick_topic, table, out)
+        wanted = [t for t in (hip_topic, sea_topic, tick_topic, bo_topic) if t is not None]
         for chunk in _chunks(reader, wanted):
-            if hip_topic in chunk:
-                imu.add(chunk[hip_topic], ("stamp_ns", "seq", "left_rad", "right_rad"))
-            if sea_topic is not None and sea_topic in chunk:
-                enc.add(chunk[sea_topic], ("stamp_ns", "seq", "theta_rad", "q_rad"))
-            # ticks are run one chunk late, so samples stamped with the tick's time that
-            # landed in the next chunk are there
-            for block in pending:
-                process(block)
-            pending = [chunk[tick_topic]] if tick_topic in chunk else []
-            if pending and len(pending[0]):
-                keep = int(pending[0]["stamp_ns"][0]) - SAMPLE_WINDOW_NS
-                imu.trim(keep)
-                enc.trim(keep)
+            job.add_chunk(chunk, chunk.get(bo_topic) if bo_topic else None)
             if progress is not None:
-                progress(min(reader.bytes_scanned, reader.file_bytes) if hasattr(reader, "bytes_scanned")
-                         else reader.file_bytes, reader.file_bytes)
-        for block in pending:
-            process(block)
+                progress(min(getattr(reader, "position", reader.file_bytes), reader.file_bytes), reader.file_bytes)
+        job.finish()
         damage = reader.damage
 
-    if gaps:
-        notes.append(f"{gaps} logged ticks consumed samples missing from the log (gap) and were skipped; "
+    if job.gaps:
+        notes.append(f"{job.gaps} logged ticks consumed samples missing from the log (gap) and were skipped; "
                      "outputs after a gap can differ from the live run")
     if counterfactual:
         notes.append("counterfactual replay (parameters differ from the log's): the human's response "
                      "to the changed assistance is not in the log, so only the estimation side is comparable")
-    verdict = "match" if comparator.first is None and ticks > 0 else "diverged"
-    if ticks == 0:
+    if job.ticks == 0:
         notes.append("no intact controller tick to compare")
+    verdict = "match" if job.comparator.first is None and job.ticks > 0 else "diverged"
     return ReplayResult(
-        source=str(path), verdict=verdict, ticks=ticks,
-        duration_s=0.0 if first_t is None else (last_t - first_t) * 1e-9,
-        first_divergence=comparator.first, max_abs_diff=comparator.max_abs,
-        episodes=tuple(collector.episodes), optimization=_optimization(collector.episodes, controller, milestones),
-        stride_frequency_hz=_stride_frequency(controller), damaged=damage, gap_ticks=gaps,
+        source=str(path), verdict=verdict, ticks=job.ticks,
+        duration_s=0.0 if job.first_t is None else (job.last_t - job.first_t) * 1e-9,
+        first_divergence=job.comparator.first, max_abs_diff=job.comparator.max_abs,
+        episodes=tuple(job.collector.episodes),
+        optimization=_optimization(job.collector.episodes, job.controller, job.milestones),
+        stride_frequency_hz=_stride_frequency(job.controller), damaged=damage, gap_ticks=job.gaps,
         session_info=info, counterfactual=counterfactual, torque_loop=sea_topic is not None,
         config=cfg, notes=tuple(notes),
     )
+
+
+class _VerifiedReplay:
+    """Chunk-by-chunk state of a verified replay: sample buffers, controller, comparison.
+
+    Ticks are run one chunk late, so that samples stamped at a tick's time which landed in
+    the next chunk are there; samples older than SAMPLE_WINDOW_NS behind the pending ticks
+    are dropped, so memory does not grow with the log.
+    """
+
+    def __init__(self, cfg: ControllerConfig, hip_topic: str, sea_topic: str | None, tick_topic: str,
+                 table, out) -> None:
+        self.hip_topic, self.sea_topic, self.tick_topic = hip_topic, sea_topic, tick_topic
+        self.table, self.out = table, out
+        self.controller = AANController(cfg)
+        self.collector = TickCollector()
+        self.comparator = _Comparator()
+        self.milestones = _Milestones()
+        self.imu, self.enc = _Buffer(), _Buffer()
+        self.pending: np.ndarray | None = None
+        self.ticks = self.gaps = 0
+        self.first_t: int | None = None
+        self.last_t: int | None = None
+
+    def add_chunk(self, chunk: dict[str, np.ndarray], bo_logged: np.ndarray | None) -> None:
+        if self.hip_topic in chunk:
+            self.imu.add(chunk[self.hip_topic], IMU_COLUMNS)
+            if self.out is not None:
+                self.out.add_samples(topics.TOPIC_HIP_ANGLES, chunk[self.hip_topic], IMU_COLUMNS)
+        if self.sea_topic is not None and self.sea_topic in chunk:
+            self.enc.add(chunk[self.sea_topic], ENC_COLUMNS)
+            if self.out is not None:
+                self.out.add_samples(topics.TOPIC_SEA_STATE, chunk[self.sea_topic], ENC_COLUMNS)
+        if self.out is not None and bo_logged is not None and len(bo_logged):
+            self.out.add_samples(topics.TOPIC_BO_EPISODE, bo_logged, bo_logged.dtype.names)
+        if self.pending is not None:
+            self._process(self.pending)
+        self.pending = chunk.get(self.tick_topic)
+        if self.pending is not None and len(self.pending):
+            keep = int(self.pending["stamp_ns"][0]) - SAMPLE_WINDOW_NS
+            self.imu.trim(keep)
+            self.enc.trim(keep)
+
+    def finish(self) -> None:
+        if self.pending is not None:
+            self._process(self.pending)
+            self.pending = None
+
+    def _process(self, tick_block: np.ndarray) -> None:
+        names = tick_block.dtype.names
+        hw = ReplayHardware(_streams(self.imu, self.enc), tick_block["stamp_ns"], tick_block["imu_seq"],
+                            tick_block["enc_seq"] if self.sea_topic is not None else None,
+                            tick_block["mode"] if "mode" in names else None)
+        n_episodes = len(self.collector.episodes)
+        run(self.controller, hw, self.collector)
+        replayed = self.collector.columns()
+        self.milestones.update(replayed)
+        logged_all = {n: tick_block[n] for n in names}
+        logged = {n: v[hw.tick_index] for n, v in logged_all.items()}
+        self.gaps += len(hw.gap_ticks)
+        if len(logged["stamp_ns"]):
+            self.comparator.compare(logged, replayed)
+            self.ticks += len(logged["stamp_ns"])
+            if self.first_t is None:
+                self.first_t = int(logged["stamp_ns"][0])
+            self.last_t = int(logged["stamp_ns"][-1])
+        if self.table is not None:
+            self.table(replayed, logged)
+        if self.out is not None:
+            self.out.add_ticks(logged_all, logged, replayed, self.collector.episodes[n_episodes:])
+
+
+IMU_COLUMNS = ("stamp_ns", "seq", "left_rad", "right_rad")
+ENC_COLUMNS = ("stamp_ns", "seq", "theta_rad", "q_rad")
 
 
 def _stride_frequency(controller: AANController) -> dict[str, float]:
@@ -446,13 +464,14 @@ def _open_loop(streams: SensorStreams, cfg: ControllerConfig, source: str, info,
     )
 
 
-def _open_loop_from_log(reader, path, cfg, hip_topic, sea_topic, info, notes, table, progress) -> ReplayResult:
+def _open_loop_from_log(reader, path, cfg, hip_topic, sea_topic, info, notes, table) -> ReplayResult:
+    """Sensor-only log: read the streams (in memory) and replay them open loop."""
     imu, enc = _Buffer(), _Buffer()
     for chunk in _chunks(reader, [t for t in (hip_topic, sea_topic) if t]):
         if hip_topic in chunk:
-            imu.add(chunk[hip_topic], ("stamp_ns", "seq", "left_rad", "right_rad"))
+            imu.add(chunk[hip_topic], IMU_COLUMNS)
         if sea_topic is not None and sea_topic in chunk:
-            enc.add(chunk[sea_topic], ("stamp_ns", "seq", "theta_rad", "q_rad"))
+            enc.add(chunk[sea_topic], ENC_COLUMNS)
     if not len(imu.get("stamp_ns")):
         raise InputError(f"{path}: the hip-angle channel {hip_topic} holds no intact message")
     notes.append("the log holds no controller ticks: open-loop replay, nothing to compare")
@@ -464,7 +483,7 @@ CSV_ENCODER_COLUMNS = ("theta_deg", "q_deg")
 
 
 def replay_csv(path: str | Path, config: ControllerConfig | None = None, overrides: list[str] | None = None,
-               table=None) -> ReplayResult:
+               table_path: str | Path | None = None) -> ReplayResult:
     """Open-loop replay of a CSV of hip angles from another system.
 
     Columns: ``time_s, hip_left_deg, hip_right_deg`` (flexion positive), optionally
@@ -503,7 +522,12 @@ def replay_csv(path: str | Path, config: ControllerConfig | None = None, overrid
     cfg = config or ControllerConfig()
     if overrides:
         cfg = with_overrides(cfg, list(overrides))
-    return _open_loop(streams, cfg, str(p), None, [], table)
+    if table_path is None:
+        return _open_loop(streams, cfg, str(p), None, [], None)
+    from gaitsym.replay_outputs import TableWriter
+
+    with TableWriter(table_path) as table:
+        return _open_loop(streams, cfg, str(p), None, [], table)
 
 
-__all__ = ["COMPARED_FIELDS", "Divergence", "Optimization", "ReplayResult", "replay_csv", "replay_log", "MODES"]
+__all__ = ["COMPARED_FIELDS", "Divergence", "Optimization", "ReplayResult", "replay_csv", "replay_log"]

@@ -17,7 +17,7 @@ import numpy as np
 
 from gaitsym.control.controller import TickOutput
 from gaitsym.control.hil import EpisodeResult
-from gaitsym.hardware.base import EncoderSample, ImuSample
+from gaitsym.hardware.base import EncoderSample, ImuSample, RunSummary
 from gaitsym.logs import topics
 from gaitsym.logs.recorder import Recorder as McapRecorder
 
@@ -126,3 +126,23 @@ class TickCollector:
         cols = {k: np.array(v) for k, v in zip(TICK_FIELDS, zip(*self.rows))}
         self.rows = []
         return cols
+
+
+def record_session(controller, hardware, path, session_info: dict, **recorder_options) -> RunSummary:
+    """Run the loop on ``hardware`` and record everything into the MCAP log ``path``.
+
+    ``session_info`` are the SessionInfo fields; the controller configuration is added
+    from the controller. The log is written atomically unless ``atomic=False`` is given
+    (a live recording should pass ``atomic=False`` so a cut session stays readable).
+    """
+    from gaitsym.control.config import to_toml
+    from gaitsym.hardware.base import run
+
+    info = {"controller_config_toml": to_toml(controller.config),
+            "impaired_side": controller.config.impaired_side, **session_info}
+    recorder_options.setdefault("atomic", True)
+    with McapRecorder(path, info, **recorder_options) as log:
+        sink = LogRecorder(log)
+        summary = run(controller, hardware, sink)
+        sink.flush()
+    return summary

@@ -1,0 +1,132 @@
+"""``gaitsym replay FILE``: re-run the controller on a session log and say whether it matches.
+
+Exit codes: 0 match (or open-loop complete), 1 diverged, 2 unusable input, 3 damaged file
+whose intact part was replayed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("file", help="a gaitsym/ROS 2 MCAP session log, or a CSV of hip angles "
+                                     "(time_s, hip_left_deg, hip_right_deg[, theta_deg, q_deg])")
+    parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    parser.add_argument("--out", metavar="REPLAYED.mcap",
+                        help="write the logged streams and ticks plus the replayed ticks (MCAP logs only)")
+    parser.add_argument("--table", metavar="OUT.csv|OUT.parquet", help="write one row per replayed tick")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a controller parameter, e.g. oscillator.psi=15 (repeatable; "
+                             "makes the replay counterfactual)")
+    parser.add_argument("--config", metavar="FILE.toml", help="controller configuration to replay with "
+                                                              "(default: the one in the log)")
+    parser.add_argument("--impaired-side", choices=("left", "right"),
+                        help="impaired side of a CSV recording (a log says it itself)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from gaitsym.configfile import load_config
+    from gaitsym.errors import InputError
+    from gaitsym.replay import replay_csv, replay_log
+
+    path = Path(args.file)
+    if not path.is_file():
+        raise InputError(f"{path}: no such file; give an MCAP session log or a CSV of hip angles")
+    overrides = list(args.overrides)
+    config = load_config(args.config) if args.config else None
+    is_csv = path.suffix.lower() == ".csv"
+    if args.impaired_side:
+        if not is_csv:
+            overrides.append(f"impaired_side={args.impaired_side}")
+        else:
+            overrides.insert(0, f"impaired_side={args.impaired_side}")
+    if args.out and is_csv:
+        raise InputError("--out needs an MCAP log as input (a CSV has no logged ticks to put beside)")
+
+    from gaitsym.cli._progress import Progress
+
+    progress = Progress("replaying", enabled=not args.quiet)
+    try:
+        if is_csv:
+            result = replay_csv(path, config, overrides, table_path=args.table)
+        else:
+            result = replay_log(path, config, overrides, table_path=args.table, out_path=args.out,
+                                progress=progress)
+    finally:
+        progress.close()
+
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2, sort_keys=False))
+    else:
+        print(render_summary(result))
+    if result.damaged is not None:
+        return 3
+    return 1 if result.verdict == "diverged" else 0
+
+
+def _fmt(x: float, digits: int = 4) -> str:
+    return "nan" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}g}"
+
+
+def render_summary(result) -> str:
+    """The human-readable replay report."""
+    lines = []
+    info = result.session_info or {}
+    if info:
+        who = " / ".join(str(info.get(k) or "-") for k in ("subject", "condition", "protocol_phase"))
+        lines.append(f"session    {who}  (impaired side {info.get('impaired_side') or '?'}, "
+                     f"recorded by gaitsym {info.get('software_version') or '?'} in mode {info.get('mode') or '?'})")
+    lines.append(f"source     {result.source}")
+    rate = result.ticks / result.duration_s if result.duration_s > 0 else float("nan")
+    lines.append(f"duration   {result.duration_s:.2f} s, {result.ticks} ticks ({rate:.1f} Hz)"
+                 + ("" if result.torque_loop else ", torque loop skipped (no encoders): output is tau_d"))
+    if result.episodes:
+        lines.append("BO trace   episode  phase  K_theta  K_varphi  objective")
+        for e in result.episodes:
+            lines.append(f"           {e.index:7d}  {e.phase:5s}  {e.k_theta:7.3f}  {e.k_varphi:8.3f}  "
+                         f"{_fmt(e.objective, 5):>9s}{'  (stopped)' if e.converged and e.phase != 'hold' else ''}")
+    opt = result.optimization
+    if opt is not None:
+        if opt.converged:
+            lines.append(f"optimum    stopped after {opt.episodes} episodes ({opt.gait_cycles} gait cycles, "
+                         f"{opt.duration_s / 60:.1f} min): K_theta {opt.k_theta:.3f} N m/deg, K_varphi {opt.k_phi:.3f}")
+        else:
+            lines.append(f"optimum    not reached within the log ({opt.episodes} episodes, {opt.gait_cycles} "
+                         f"gait cycles, {opt.duration_s / 60:.1f} min); current K_theta {opt.k_theta:.3f}, "
+                         f"K_varphi {opt.k_phi:.3f}")
+    sf = result.stride_frequency_hz
+    lines.append(f"strides    left {sf['left']:.3f} Hz, right {sf['right']:.3f} Hz at the end")
+    if result.verdict == "match":
+        lines.append(f"verdict    match: every logged output equal, bit for bit "
+                     f"({result.ticks} ticks x {len(result.max_abs_diff)} fields)")
+    elif result.verdict == "diverged":
+        d = result.first_divergence
+        if d is not None:
+            lines.append(f"verdict    diverged at tick {d.tick} (t = {d.time_s:.3f} s): {d.field} "
+                         f"logged {d.logged!r}, replayed {d.replayed!r}")
+        else:
+            lines.append("verdict    diverged")
+        worst = [(k, v) for k, v in result.max_abs_diff.items() if v > 0]
+        if worst:
+            lines.append("max |diff| " + ", ".join(f"{k} {_fmt(v, 3)}" for k, v in worst))
+    else:
+        lines.append("verdict    open-loop: commands computed, nothing to compare")
+    if result.damaged is not None:
+        lines.append(f"damaged    {result.damaged.describe()}")
+    if result.counterfactual:
+        lines.append("NOTE       counterfactual replay: the human's response to the changed assistance is not "
+                     "in the log, so only the estimation side is comparable")
+    for note in result.notes:
+        if "counterfactual" not in note:
+            lines.append(f"note       {note}")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit("use: gaitsym replay FILE")

@@ -1,0 +1,153 @@
+"""Replay: verified logs match bit for bit; changed, gapped, damaged and CSV inputs."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from gaitsym.cli.main import main
+from gaitsym.control.controller import ControllerConfig
+from gaitsym.logs import topics
+from gaitsym.logs.reader import read_log
+from gaitsym.logs.recorder import Recorder
+from gaitsym.replay import replay_log
+from tests.sessions import record_synthetic
+from tests.signals import stamps_ns, two_legs
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory):
+    path = tmp_path_factory.mktemp("replay") / "session.mcap"
+    # NORMAL-like start in zero impedance, then the HIL schedule from tick 5000 on
+    record_synthetic(path, 150.0, ControllerConfig(mode="zero-impedance"), commands={5000: "hil"})
+    return path
+
+
+def rewrite(src, dst, edit):
+    """Copy a log message by message through ``edit(topic, columns) -> columns``."""
+    log = read_log(src)
+    with Recorder(dst, {k: v for k, v in log.session_info.items() if k != "software_version"}) as rec:
+        batch = {}
+        for topic in (topics.TOPIC_HIP_ANGLES, topics.TOPIC_SEA_STATE, topics.TOPIC_CONTROLLER_TICK):
+            data = log.topics[topic].data
+            cols = {n: data[n].copy() for n in data.dtype.names}
+            batch[topic] = edit(topic, cols)
+        rec.write_batch(batch)
+
+
+def test_a_recorded_session_replays_bit_for_bit(session, capsys):
+    assert main(["replay", str(session), "--json", "--quiet"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["verdict"] == "match" and out["first_divergence"] is None
+    assert out["ticks"] == 150 * 250 and out["damaged"] is None
+    assert abs(out["duration_s"] - 150.0) < 0.01
+    assert len(out["episodes"]) >= 4 and {"index", "k_theta", "k_phi", "objective"} <= set(out["episodes"][0])
+    assert abs(out["stride_frequency_hz"]["left"] - 1 / 1.13) < 0.01
+    assert out["optimization"]["converged"] is False
+    # the HIL schedule started at tick 5000 (20 s): its duration excludes the zero-impedance part
+    assert out["optimization"]["duration_s"] == pytest.approx(130.0, abs=0.01)
+
+
+def test_a_changed_logged_value_is_found_at_its_tick_and_field(session, tmp_path):
+    target = tmp_path / "edited.mcap"
+
+    def edit(topic, cols):
+        if topic == topics.TOPIC_CONTROLLER_TICK:
+            cols["tau_m_nm"][20000] = np.nextafter(cols["tau_m_nm"][20000], np.inf)  # one ulp
+        return cols
+
+    rewrite(session, target, edit)
+    result = replay_log(target)
+    assert result.verdict == "diverged"
+    d = result.first_divergence
+    assert (d.tick, d.field) == (20000, "tau_m_nm")
+    assert d.time_s == pytest.approx(80.0)
+    assert result.max_abs_diff["tau_m_nm"] > 0 and result.max_abs_diff["phi_left"] == 0
+
+
+def test_counterfactual_parameters_diverge_and_say_so(session, capsys):
+    assert main(["replay", str(session), "--set", "oscillator.psi=14", "--quiet"]) == 1
+    text = capsys.readouterr().out
+    assert "diverged at tick" in text and "counterfactual" in text
+
+
+def test_missing_samples_are_gaps_and_the_replay_goes_on(session, tmp_path):
+    target = tmp_path / "gap.mcap"
+
+    def edit(topic, cols):
+        if topic == topics.TOPIC_HIP_ANGLES:
+            keep = (cols["seq"] < 20000) | (cols["seq"] >= 20010)
+            return {k: v[keep] for k, v in cols.items()}
+        return cols
+
+    rewrite(session, target, edit)
+    result = replay_log(target)
+    assert 5 <= result.gap_ticks <= 8  # 10 IMU samples at 400 Hz span ~6 ticks at 250 Hz
+    assert result.ticks == 150 * 250 - result.gap_ticks
+    assert any("gap" in n for n in result.notes)
+
+
+def test_a_truncated_log_replays_its_intact_part_and_exits_3(session, tmp_path, capsys):
+    data = session.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    assert main(["replay", str(cut), "--json", "--quiet"]) == 3
+    out = json.loads(capsys.readouterr().out)
+    assert out["damaged"]["file_bytes"] == len(data) // 2
+    assert out["verdict"] == "match" and 0 < out["ticks"] < 150 * 250
+
+
+def test_outputs_are_deterministic_and_complete(session, tmp_path):
+    for name in ("a", "b"):
+        assert main(["replay", str(session), "--quiet", "--table", str(tmp_path / f"{name}.csv"),
+                     "--out", str(tmp_path / f"{name}.mcap")]) == 0
+    assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+    assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
+    table = pd.read_csv(tmp_path / "a.csv")
+    assert len(table) == 150 * 250 and table["matches_log"].all()
+    out_log = read_log(tmp_path / "a.mcap")
+    a = out_log.topics[topics.TOPIC_CONTROLLER_TICK].data
+    b = out_log.topics["/gaitsym/replay/controller_tick"].data
+    assert np.array_equal(a["tau_m_nm"], b["tau_m_nm"])
+    assert len(out_log.topics[topics.TOPIC_HIP_ANGLES]) == len(read_log(session).topics[topics.TOPIC_HIP_ANGLES])
+
+
+def test_csv_from_another_system_replays_open_loop(tmp_path, capsys):
+    t_ns = stamps_ns(100.0, 60.0)
+    left, right, _ = two_legs(t_ns * 1e-9, imp_scale=0.8)
+    csv = tmp_path / "other.csv"
+    pd.DataFrame({"time_s": t_ns * 1e-9, "hip_left_deg": np.degrees(left),
+                  "hip_right_deg": np.degrees(right)}).to_csv(csv, index=False)
+    assert main(["replay", str(csv), "--impaired-side", "right", "--json", "--quiet"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["verdict"] == "open-loop" and out["torque_loop"] is False
+    assert abs(out["stride_frequency_hz"]["right"] * 1.13 - 1) < 0.01
+    assert any("tau_d is the output" in n for n in out["notes"])
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ("time_s,hip_left_deg\n0,1\n", "missing column(s) hip_right_deg"),
+        ("time_s,hip_left_deg,hip_right_deg\n0,1,2\n0,1,2\n", "strictly increasing"),
+        ("time_s,hip_left_deg,hip_right_deg\n0,a,2\n0.1,1,2\n", "non-numeric"),
+    ],
+)
+def test_bad_csv_gives_one_line_and_exit_2(tmp_path, capsys, content, message):
+    p = tmp_path / "bad.csv"
+    p.write_text(content)
+    assert main(["replay", str(p), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_not_mcap_and_missing_file(tmp_path, capsys):
+    p = tmp_path / "x.mcap"
+    p.write_bytes(b"hello world, not a log")
+    assert main(["replay", str(p)]) == 2
+    assert "not an MCAP file" in capsys.readouterr().err
+    assert main(["replay", str(tmp_path / "none.mcap")]) == 2
+    assert "no such file" in capsys.readouterr().err
