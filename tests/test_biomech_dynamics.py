@@ -1,0 +1,141 @@
+"""Newton-Euler: closed-form cases, and the hip moment against Plug-in Gait."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gaitsym.biomech.c3d import read_c3d
+from gaitsym.biomech.dynamics import GRAVITY, Segment, angular_velocity, newton_euler_chain
+from gaitsym.biomech.filtering import lowpass
+from gaitsym.biomech.trial import analyse_trial
+
+SHARED = Path(__file__).resolve().parents[2] / "shared"
+C3D = SHARED / "data" / "real" / "c3d"
+
+
+def need(rel: str) -> Path:
+    path = C3D / rel
+    if not path.exists():
+        pytest.skip(f"shared data absent: {path}")
+    return path
+
+
+def _rz(theta):
+    c, s = np.cos(theta), np.sin(theta)
+    r = np.zeros((len(theta), 3, 3))
+    r[:, 0, 0], r[:, 0, 1], r[:, 1, 0], r[:, 1, 1], r[:, 2, 2] = c, -s, s, c, 1.0
+    return r
+
+
+def test_static_segment_holds_its_weight():
+    """A horizontal rod held at one end: joint force m g up, moment m g d."""
+    n = 50
+    prox = np.zeros((n, 3))
+    com = np.tile([0.3, 0.0, 0.0], (n, 1))
+    seg = Segment(com, np.broadcast_to(np.eye(3), (n, 3, 3)).copy(), 2.0, np.array([0.01] * 3), prox)
+    load = newton_euler_chain([seg], 100.0, np.zeros((n, 3)), np.zeros((n, 3)))[0]
+    np.testing.assert_allclose(load.force_n, np.tile([0, 0, 2.0 * 9.81], (n, 1)), atol=1e-9)
+    # the weight at +x has moment (0.3, 0, 0) x (0, 0, -19.62) = (0, 5.886, 0) about the
+    # pivot; the joint balances it
+    np.testing.assert_allclose(load.moment_nm, np.tile([0, -0.3 * 19.62, 0], (n, 1)), atol=1e-9)
+
+
+def test_pendulum_matches_closed_form():
+    """A physical pendulum swinging about a fixed pivot: the pivot moment equals
+    I_pivot * alpha + m g d sin(theta) (about z), with theta(t) prescribed."""
+    rate = 1000.0
+    t = np.arange(0, 2.0, 1 / rate)
+    theta = 0.4 * np.sin(2 * np.pi * 0.8 * t)
+    alpha = -0.4 * (2 * np.pi * 0.8) ** 2 * np.sin(2 * np.pi * 0.8 * t)
+    m, d, icom = 3.0, 0.25, 0.02
+    r = _rz(theta)  # segment hangs along its -y axis in the x-y plane, gravity -y
+    com = np.einsum("nij,j->ni", r, [0.0, -d, 0.0])
+    seg = Segment(com, r, m, np.array([icom, icom, icom]), np.zeros((len(t), 3)))
+    g = np.array([0.0, -9.81, 0.0])
+    load = newton_euler_chain([seg], rate, np.zeros((len(t), 3)), np.zeros((len(t), 3)),
+                              gravity=g)[0]
+    expected = (icom + m * d ** 2) * alpha + m * 9.81 * d * np.sin(theta)
+    inner = slice(5, -5)
+    np.testing.assert_allclose(load.moment_nm[inner, 2], expected[inner], atol=2e-4)
+
+
+def test_angular_velocity_of_a_spin():
+    rate = 500.0
+    t = np.arange(0, 1, 1 / rate)
+    w = angular_velocity(_rz(3.0 * t), rate)
+    np.testing.assert_allclose(w[2:-2], np.tile([0, 0, 3.0], (len(t) - 4, 1)), atol=1e-4)
+
+
+def test_ground_reaction_passes_through_when_massless():
+    """A massless foot: the ankle load is minus the ground reaction about the ankle."""
+    n = 30
+    rng = np.random.default_rng(3)
+    f = rng.normal(size=(n, 3)) * 100
+    cop = rng.normal(size=(n, 3)) * 0.1
+    free = np.column_stack([np.zeros(n), np.zeros(n), rng.normal(size=n)])
+    ankle = np.tile([0.05, 0.02, 0.08], (n, 1))
+    seg = Segment(ankle.copy(), np.broadcast_to(np.eye(3), (n, 3, 3)).copy(), 0.0, np.zeros(3), ankle)
+    load = newton_euler_chain([seg], 100.0, f, np.cross(cop, f) + free)[0]
+    np.testing.assert_allclose(load.force_n, -f, atol=1e-9)
+    np.testing.assert_allclose(load.moment_nm, -(np.cross(cop - ankle, f) + free), atol=1e-9)
+    assert GRAVITY[2] == pytest.approx(-9.81)
+
+
+def _pig_agreement(rel: str, cutoff):
+    trial = read_c3d(need(rel))
+    res = analyse_trial(trial, cutoff_hz=cutoff)
+    out = {}
+    for side, p in (("left", "L"), ("right", "R")):
+        ref = -trial.point(f"{p}HipMoment")[:, 0] / 1000.0  # N mm/kg extensor+ -> N m/kg flexor+
+        cur = res.curves[res.curves.side == side].hip_flexion_moment_nm_per_kg.to_numpy()
+        st = res.strides[(res.strides.side == side) & res.strides.kinetics_usable]
+        sel = np.zeros(len(ref), dtype=bool)
+        peaks = []
+        for s in st.itertuples():
+            sl = slice(s.start_frame, s.end_frame + 1)
+            sel[sl] = True
+            peaks.append(s.peak_flexion_moment_nm_per_kg - np.nanmax(ref[sl]))
+        ok = sel & ~np.isnan(ref) & ~np.isnan(cur)
+        d = cur[ok] - ref[ok]
+        out[side] = (float(np.sqrt(np.mean(d ** 2))), float(np.corrcoef(cur[ok], ref[ok])[0, 1]),
+                     np.array(peaks), len(st))
+    return out
+
+
+def test_hip_moment_matches_plug_in_gait_overground():
+    """HC002D06 (Nexus PiG): with PiG's processing (stored markers, unfiltered plates)."""
+    for side, (rms, r, peaks, n) in _pig_agreement("biomechzoo/HC002D06.c3d", None).items():
+        print(f"HC002D06 {side}: RMS {rms:.3f} N m/kg, r {r:.3f}, peak errors {peaks.round(3)}")
+        assert n >= 1
+        assert rms <= 0.1 and r >= 0.95
+        assert np.all(np.abs(peaks) <= 0.1)
+
+
+def test_hip_moment_treadmill_measured_agreement():
+    """gaitalytics treadmill: NOT within the PiG targets. PiG's own stored ground reaction
+    (LGroundReactionForce) differs from the file's plate analogs (e.g. 18-27 N after the
+    plate reads < 10 N at foot off), so PiG ran on forces that are not in the file. This
+    test pins the measured agreement (documented in docs/validation.md) so a regression
+    shows; it does not claim the targets."""
+    res = _pig_agreement("gaitalytics/treadmill_events.c3d", None)
+    for side, (rms, r, peaks, n) in res.items():
+        print(f"treadmill {side}: RMS {rms:.3f} N m/kg, r {r:.3f}, peak errors {peaks.round(3)}")
+        assert n >= 4
+        assert rms <= 0.2 and r >= 0.9
+        assert np.all(peaks < 0)  # ours lower at every stride: the force difference at push-off
+
+
+def test_filter_is_zero_lag_with_minus_3db_at_cutoff():
+    rate = 1000.0
+    t = np.arange(0, 10, 1 / rate)
+    for f, gain in ((6.0, 0.5 ** 0.5), (1.0, 1.0)):
+        x = np.sin(2 * np.pi * f * t)
+        y = lowpass(x, rate, 6.0, 4)
+        mid = slice(2000, -2000)
+        amp = np.sqrt(2 * np.mean(y[mid] ** 2))
+        assert amp == pytest.approx(gain, abs=0.01)
+        lag = np.argmax(np.correlate(y[mid], x[mid], "full")) - (len(x[mid]) - 1)
+        assert lag == 0
