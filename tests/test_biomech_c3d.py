@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,17 +9,10 @@ import pytest
 from gaitsym.biomech.c3d import read_c3d
 from gaitsym.errors import InputError
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-C3D = SHARED / "data" / "real" / "c3d"
+from tests.test_biomech_data import need
 
 ezc3d = pytest.importorskip("ezc3d")
 
-
-def need(rel: str) -> Path:
-    path = C3D / rel
-    if not path.exists():
-        pytest.skip(f"shared data absent: {path}")
-    return path
 
 
 PLATE_FILES = [

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,15 +13,8 @@ from gaitsym.biomech.strides import STRIDE_COLUMNS
 from gaitsym.biomech.subject import subject_from_c3d_parameters
 from gaitsym.biomech.trial import analyse_trial
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-C3D = SHARED / "data" / "real" / "c3d"
+from tests.test_biomech_data import need
 
-
-def need(rel: str) -> Path:
-    path = C3D / rel
-    if not path.exists():
-        pytest.skip(f"shared data absent: {path}")
-    return path
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,15 +11,8 @@ from gaitsym.biomech.c3d import read_c3d
 from gaitsym.biomech.model import lower_body_model
 from gaitsym.biomech.subject import merge_subject, subject_from_c3d_parameters, subject_from_vsk
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-C3D = SHARED / "data" / "real" / "c3d"
+from tests.test_biomech_data import need
 
-
-def need(rel: str) -> Path:
-    path = C3D / rel
-    if not path.exists():
-        pytest.skip(f"shared data absent: {path}")
-    return path
 
 
 def _subject(rel: str, trial):

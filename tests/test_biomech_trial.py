@@ -14,16 +14,9 @@ from gaitsym.biomech.subject import load_subject, subject_from_vsk
 from gaitsym.biomech.trial import CURVE_COLUMNS, analyse_trial
 from gaitsym.errors import InputError
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-C3D = SHARED / "data" / "real" / "c3d"
+from tests.test_biomech_data import need
 MARKERSETS = Path(__file__).resolve().parents[1] / "gaitsym" / "biomech" / "markersets"
 
-
-def need(rel: str) -> Path:
-    path = C3D / rel
-    if not path.exists():
-        pytest.skip(f"shared data absent: {path}")
-    return path
 
 
 def test_result_shape_and_determinism():

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -11,15 +10,8 @@ import pytest
 
 from gaitsym.cli.main import main
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-C3D = SHARED / "data" / "real" / "c3d"
+from tests.test_biomech_data import need
 
-
-def need(rel: str) -> Path:
-    path = C3D / rel
-    if not path.exists():
-        pytest.skip(f"shared data absent: {path}")
-    return path
 
 
 def test_summary_and_csv_outputs(tmp_path, capsys):
