@@ -3,11 +3,28 @@
 from __future__ import annotations
 
 import math
+from typing import TypeGuard, TypeVar
 
 from gaitsym.errors import ConfigError
 
 
-def _is_number(value: object) -> bool:
+_C = TypeVar("_C", bound=type)
+
+
+def interpreted_class(cls: _C) -> _C:
+    """Class decorator that returns the class unchanged (no effect in pure Python).
+
+    When the control modules are compiled with mypyc (docs/performance.md), a class with a
+    decorator mypyc does not know stays an ordinary Python class instead of becoming a
+    native one. The config dataclasses use it so that compiled and pure builds behave the
+    same on bad values: ``__post_init__`` raises ConfigError naming the field (a native
+    class would reject a wrongly typed value with a TypeError before that), and their
+    annotations, ``dataclasses.fields`` and ``typing.get_type_hints`` stay as in Python.
+    """
+    return cls
+
+
+def _is_number(value: object) -> TypeGuard[int | float]:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 

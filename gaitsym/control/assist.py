@@ -24,14 +24,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
-from gaitsym.control._validate import check_range
+from gaitsym.control._validate import check_range, interpreted_class
 from gaitsym.control.sync import unit_phase
 
 TORQUE_LIMIT_NM = 19.8
 """Peak assistive torque of the nSEA hip exoskeleton (paper section II-B.3)."""
 
 
+@interpreted_class
 @dataclass(frozen=True)
 class AssistConfig:
     """ILC and torque-curve parameters (docs/parameters.md gives the sources)."""
@@ -52,14 +54,17 @@ class AssistConfig:
     """Hard limit of tau_d and of F_mag."""
 
     def __post_init__(self) -> None:
+        # mypyc: an untyped view, so a wrongly typed field reaches the checks below
+        # (which raise ConfigError) instead of failing a compiled type check first.
+        c: Any = self
         owner = "assist"
-        check_range(owner, "lambda_theta", self.lambda_theta, 0.0, 1.0, high_open=True)
-        check_range(owner, "lambda_varphi", self.lambda_varphi, 0.0, 1.0, high_open=True)
-        check_range(owner, "varphi_start_init", self.varphi_start_init, 0.0, 1.0, high_open=True)
-        check_range(owner, "start_clamp", self.start_clamp, 0.0, 0.25)
-        check_range(owner, "rise", self.rise, 0.01, 0.5)
-        check_range(owner, "a", self.a, 0.0, 100.0, low_open=True)
-        check_range(owner, "torque_limit_nm", self.torque_limit_nm, 0.0, TORQUE_LIMIT_NM, low_open=True)
+        check_range(owner, "lambda_theta", c.lambda_theta, 0.0, 1.0, high_open=True)
+        check_range(owner, "lambda_varphi", c.lambda_varphi, 0.0, 1.0, high_open=True)
+        check_range(owner, "varphi_start_init", c.varphi_start_init, 0.0, 1.0, high_open=True)
+        check_range(owner, "start_clamp", c.start_clamp, 0.0, 0.25)
+        check_range(owner, "rise", c.rise, 0.01, 0.5)
+        check_range(owner, "a", c.a, 0.0, 100.0, low_open=True)
+        check_range(owner, "torque_limit_nm", c.torque_limit_nm, 0.0, TORQUE_LIMIT_NM, low_open=True)
 
 
 def torque_curve(varphi: float, varphi_start: float, rise: float, a: float) -> float:

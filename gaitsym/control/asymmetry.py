@@ -21,14 +21,16 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import Any
 
-from gaitsym.control._validate import check_int, check_range
+from gaitsym.control._validate import check_int, check_range, interpreted_class
 from gaitsym.control.sync import wrap_half
 
 PHF = 0
 PHE = 1
 
 
+@interpreted_class
 @dataclass(frozen=True)
 class AsymmetryConfig:
     """Stride averaging and peak search windows."""
@@ -45,12 +47,15 @@ class AsymmetryConfig:
     """A window counts only if it was entered within this fraction of its start."""
 
     def __post_init__(self) -> None:
+        # mypyc: an untyped view, so a wrongly typed field reaches the checks below
+        # (which raise ConfigError) instead of failing a compiled type check first.
+        c: Any = self
         owner = "asymmetry"
-        check_int(owner, "n_strides", self.n_strides, 1, 100)
-        check_range(owner, "phf_window_centre", self.phf_window_centre, -0.5, 1.0)
-        check_range(owner, "phe_window_centre", self.phe_window_centre, -0.5, 1.0)
-        check_range(owner, "window_half_width", self.window_half_width, 0.05, 0.25)
-        check_range(owner, "min_coverage", self.min_coverage, 0.0, 1.0)
+        check_int(owner, "n_strides", c.n_strides, 1, 100)
+        check_range(owner, "phf_window_centre", c.phf_window_centre, -0.5, 1.0)
+        check_range(owner, "phe_window_centre", c.phe_window_centre, -0.5, 1.0)
+        check_range(owner, "window_half_width", c.window_half_width, 0.05, 0.25)
+        check_range(owner, "min_coverage", c.min_coverage, 0.0, 1.0)
 
 
 class PeakWindow:
@@ -112,7 +117,8 @@ class LegPeaks:
             PeakWindow(config.phe_window_centre, config.window_half_width, False, config.min_coverage),
         )
         n = config.n_strides
-        self.history = (deque(maxlen=n), deque(maxlen=n))  # (theta, phase) per kind
+        self.history: tuple[deque[tuple[float, float]], deque[tuple[float, float]]] = (
+            deque(maxlen=n), deque(maxlen=n))  # (theta, phase) per kind
 
     def reset(self) -> None:
         for w in self.windows:

@@ -31,9 +31,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
-from gaitsym.control._validate import check_choice, check_range
+from gaitsym.control._validate import check_choice, check_range, interpreted_class
 from gaitsym.control.assist import AssistConfig, AssistiveTorque
 from gaitsym.control.asymmetry import AsymmetryAnalyzer, AsymmetryConfig
 from gaitsym.control.bayesopt import BayesOptConfig
@@ -67,6 +67,7 @@ FLAG_HIL_CONVERGED = 1 << 8
 """The HIL stopping rule has fired; the optimum is held."""
 
 
+@interpreted_class
 @dataclass(frozen=True)
 class ControllerConfig:
     """The whole controller configuration (loads from / saves to TOML, docs/parameters.md)."""
@@ -89,11 +90,14 @@ class ControllerConfig:
     hil: HilConfig = field(default_factory=HilConfig)
 
     def __post_init__(self) -> None:
-        check_choice("controller", "impaired_side", self.impaired_side, SIDES)
-        check_choice("controller", "mode", self.mode, MODES)
-        check_range("controller", "k_theta", self.k_theta, 0.0, 100.0)
-        check_range("controller", "k_varphi", self.k_varphi, 0.0, 100.0)
-        check_range("controller", "max_sample_age_s", self.max_sample_age_s, 0.0, 1.0, low_open=True)
+        # mypyc: an untyped view, so a wrongly typed field reaches the checks below
+        # (which raise ConfigError) instead of failing a compiled type check first.
+        c: Any = self
+        check_choice("controller", "impaired_side", c.impaired_side, SIDES)
+        check_choice("controller", "mode", c.mode, MODES)
+        check_range("controller", "k_theta", c.k_theta, 0.0, 100.0)
+        check_range("controller", "k_varphi", c.k_varphi, 0.0, 100.0)
+        check_range("controller", "max_sample_age_s", c.max_sample_age_s, 0.0, 1.0, low_open=True)
 
 
 class TickOutput(NamedTuple):

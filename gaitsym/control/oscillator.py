@@ -23,12 +23,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
-from gaitsym.control._validate import check_int, check_range
+from gaitsym.control._validate import check_int, check_range, interpreted_class
 
 TWO_PI = 2.0 * math.pi
 
 
+@interpreted_class
 @dataclass(frozen=True)
 class OscillatorConfig:
     """Parameters of one adaptive oscillator (docs/parameters.md lists the rationale)."""
@@ -49,14 +51,17 @@ class OscillatorConfig:
     """Longer gaps between samples only advance the phase; learning pauses."""
 
     def __post_init__(self) -> None:
+        # mypyc: an untyped view, so a wrongly typed field reaches the checks below
+        # (which raise ConfigError) instead of failing a compiled type check first.
+        c: Any = self
         owner = "oscillator"
-        check_int(owner, "n_harmonics", self.n_harmonics, 1, 20)
-        check_range(owner, "psi", self.psi, 0.0, low_open=True)
-        check_range(owner, "epsilon", self.epsilon, 0.0, low_open=True)
-        check_range(owner, "omega_min_rad_s", self.omega_min_rad_s, 0.0, low_open=True)
-        check_range(owner, "omega_max_rad_s", self.omega_max_rad_s, self.omega_min_rad_s, low_open=True)
-        check_range(owner, "omega_init_rad_s", self.omega_init_rad_s, self.omega_min_rad_s, self.omega_max_rad_s)
-        check_range(owner, "max_dt_s", self.max_dt_s, 0.0, 1.0, low_open=True)
+        check_int(owner, "n_harmonics", c.n_harmonics, 1, 20)
+        check_range(owner, "psi", c.psi, 0.0, low_open=True)
+        check_range(owner, "epsilon", c.epsilon, 0.0, low_open=True)
+        check_range(owner, "omega_min_rad_s", c.omega_min_rad_s, 0.0, low_open=True)
+        check_range(owner, "omega_max_rad_s", c.omega_max_rad_s, c.omega_min_rad_s, low_open=True)
+        check_range(owner, "omega_init_rad_s", c.omega_init_rad_s, c.omega_min_rad_s, c.omega_max_rad_s)
+        check_range(owner, "max_dt_s", c.max_dt_s, 0.0, 1.0, low_open=True)
 
 
 class AdaptiveOscillator:

@@ -33,9 +33,11 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
-from gaitsym.control._validate import check_choice, check_range
+from gaitsym.control._validate import check_choice, check_range, interpreted_class
 from gaitsym.errors import ConfigError
 
 
@@ -49,6 +51,7 @@ def _default_spring_torque() -> tuple[float, ...]:
     return tuple(round(100.0 * a + 2000.0 * a**3, 10) for a in _default_spring_alpha())
 
 
+@interpreted_class
 @dataclass(frozen=True)
 class SeaConfig:
     """Gains, limits and spring curve of the torque loop."""
@@ -69,19 +72,24 @@ class SeaConfig:
     """Cut-off of the low-pass on the velocity estimate."""
     velocity_feedback: str = "deflection"
     """Velocity fed back in eq. 26: "deflection" (alpha_dot, default) or "motor" (theta_dot, literal)."""
-    spring_alpha_rad: tuple[float, ...] = _default_spring_alpha()
+    # Quoted for mypyc (docs/performance.md): the compiled class then keeps the generic hint
+    # that typing.get_type_hints (gaitsym.control.config) reads, not the bare ``tuple``.
+    spring_alpha_rad: "tuple[float, ...]" = _default_spring_alpha()
     """Deflection points (alpha >= 0, increasing, starting at 0) of the spring curve."""
-    spring_torque_nm: tuple[float, ...] = _default_spring_torque()
+    spring_torque_nm: "tuple[float, ...]" = _default_spring_torque()
     """Spring torque at those deflections (increasing, starting at 0); odd extension below 0."""
 
     def __post_init__(self) -> None:
+        # mypyc: an untyped view, so a wrongly typed field reaches the checks below
+        # (which raise ConfigError) instead of failing a compiled type check first.
+        c: Any = self
         owner = "sea"
         for name in ("k_pp", "k_pi", "k_vp", "k_vi", "k_f"):
-            check_range(owner, name, getattr(self, name), 0.0, 1e6)
-        check_range(owner, "motor_torque_limit_nm", self.motor_torque_limit_nm, 0.0, 200.0, low_open=True)
-        check_range(owner, "velocity_cutoff_hz", self.velocity_cutoff_hz, 0.0, 1e4, low_open=True)
-        check_choice(owner, "velocity_feedback", self.velocity_feedback, ("deflection", "motor"))
-        a, t = self.spring_alpha_rad, self.spring_torque_nm
+            check_range(owner, name, getattr(c, name), 0.0, 1e6)
+        check_range(owner, "motor_torque_limit_nm", c.motor_torque_limit_nm, 0.0, 200.0, low_open=True)
+        check_range(owner, "velocity_cutoff_hz", c.velocity_cutoff_hz, 0.0, 1e4, low_open=True)
+        check_choice(owner, "velocity_feedback", c.velocity_feedback, ("deflection", "motor"))
+        a, t = c.spring_alpha_rad, c.spring_torque_nm
         if len(a) != len(t) or len(a) < 2:
             raise ConfigError(
                 f"sea.spring_alpha_rad and sea.spring_torque_nm must have the same length >= 2 "
@@ -99,7 +107,7 @@ class SpringCurve:
 
     __slots__ = ("alpha", "torque")
 
-    def __init__(self, alpha_rad: tuple[float, ...], torque_nm: tuple[float, ...]) -> None:
+    def __init__(self, alpha_rad: Sequence[float], torque_nm: Sequence[float]) -> None:
         self.alpha = list(alpha_rad)
         self.torque = list(torque_nm)
 
@@ -129,7 +137,8 @@ class SeaTorqueLoop:
 
     def __init__(self, config: SeaConfig | None = None) -> None:
         self.config = config or SeaConfig()
-        self.spring = SpringCurve(self.config.spring_alpha_rad, self.config.spring_torque_nm)
+        points: Any = self.config  # untyped read (mypyc): spring points given as lists work too
+        self.spring = SpringCurve(points.spring_alpha_rad, points.spring_torque_nm)
         self._use_motor = self.config.velocity_feedback == "motor"
         self.reset()
 

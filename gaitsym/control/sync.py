@@ -36,8 +36,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
-from gaitsym.control._validate import check_range
+from gaitsym.control._validate import check_range, interpreted_class
 
 EVENT_NONE = 0
 EVENT_MAX = 1
@@ -57,6 +58,7 @@ def unit_phase(x: float) -> float:
     return 0.0 if r >= 1.0 else r
 
 
+@interpreted_class
 @dataclass(frozen=True)
 class SyncConfig:
     """Landmark detection and phase synchronisation parameters."""
@@ -67,8 +69,11 @@ class SyncConfig:
     """K_phi of eq. 13, 1/s. Per event the offset error shrinks by exp(-K_phi/omega)."""
 
     def __post_init__(self) -> None:
-        check_range("sync", "hysteresis_rad", self.hysteresis_rad, 0.0, 1.0, low_open=True)
-        check_range("sync", "k_phi", self.k_phi, 0.0, 1000.0)
+        # mypyc: an untyped view, so a wrongly typed field reaches the checks below
+        # (which raise ConfigError) instead of failing a compiled type check first.
+        c: Any = self
+        check_range("sync", "hysteresis_rad", c.hysteresis_rad, 0.0, 1.0, low_open=True)
+        check_range("sync", "k_phi", c.k_phi, 0.0, 1000.0)
 
 
 class LandmarkDetector:

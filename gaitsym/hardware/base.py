@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, NamedTuple, Protocol
+from typing import TYPE_CHECKING, NamedTuple, Protocol, cast
 
 if TYPE_CHECKING:  # the loop only calls methods; no import of the controller at run time
     from gaitsym.control.controller import AANController, TickOutput
@@ -121,7 +121,7 @@ def run(controller: AANController, hardware: Hardware, recorder: Recorder | None
             recorder.tick(out, imu_seq, enc_seq)
             if controller.last_episode is not last_episode:
                 last_episode = controller.last_episode
-                recorder.episode(last_episode)
+                recorder.episode(cast("EpisodeResult", last_episode))
                 episodes += 1
         elif controller.last_episode is not last_episode:
             last_episode = controller.last_episode
