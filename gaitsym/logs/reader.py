@@ -388,43 +388,56 @@ class LogReader:
         if not 8 <= summary_start <= footer_at:
             self.summary_error = f"footer points to a summary at byte {summary_start}, outside the file"
             return
+        # Record by record (CRC computed on the way): memory does not grow with the number
+        # of chunk index records, which grows with the log's length.
         self._file.seek(summary_start)
-        summary = self._file.read(footer_at - summary_start)
+        check = 0
+        schemas, channels, counts, total = {}, {}, None, None
+        problem = None
+        pos = summary_start
+        try:
+            while pos < footer_at:
+                head = self._file.read(9)
+                if pos + 9 > footer_at or len(head) < 9:
+                    raise _Short("summary ends inside a record header")
+                op, length = _unpack_head(head, 0)
+                if length > footer_at - pos - 9:
+                    raise _Short("summary ends inside a record")
+                body = self._file.read(length)
+                check = zlib.crc32(body, zlib.crc32(head, check))
+                pos += 9 + length
+                if problem is not None:
+                    continue
+                try:
+                    if op == _OP["schema"]:
+                        sid, name, enc, data = _parse_schema(body)
+                        schemas[sid] = (name, enc, data)
+                    elif op == _OP["channel"]:
+                        channel = _parse_channel(body)
+                        channels[channel[0]] = channel
+                    elif op == _OP["statistics"]:
+                        b = _Body(body)
+                        total = b.u("Q")
+                        b.take(2 + 4 + 4 + 4 + 4 + 8 + 8)
+                        map_length = b.u("I")
+                        end = b.pos + map_length
+                        counts = {}
+                        while b.pos < end:
+                            cid = b.u("H")
+                            counts[cid] = b.u("Q")
+                except (struct.error, _Short, UnicodeDecodeError) as exc:
+                    problem = exc
+        except _Short as exc:
+            self.summary_error = f"summary unreadable ({exc}); channels taken from the data section"
+            return
         if crc:
-            check = zlib.crc32(summary)
             check = zlib.crc32(tail[:1 + 8 + 16], check)
             if check != crc:
                 self.summary_error = (f"summary CRC mismatch (stored {crc:#010x}, computed "
                                       f"{check:#010x}); channels taken from the data section")
                 return
-        try:
-            schemas, channels, counts, total = {}, {}, None, None
-            pos = 0
-            while pos < len(summary):
-                if pos + 9 > len(summary):
-                    raise _Short("summary ends inside a record header")
-                op, length = _unpack_head(summary, pos)
-                body = summary[pos + 9:pos + 9 + length]
-                if len(body) != length:
-                    raise _Short("summary ends inside a record")
-                if op == _OP["schema"]:
-                    sid, name, enc, data = _parse_schema(body)
-                    schemas[sid] = (name, enc, data)
-                elif op == _OP["channel"]:
-                    channels[_parse_channel(body)[0]] = _parse_channel(body)
-                elif op == _OP["statistics"]:
-                    b = _Body(body)
-                    total = b.u("Q")
-                    b.take(2 + 4 + 4 + 4 + 4 + 8 + 8)
-                    map_length = b.u("I")
-                    end = b.pos + map_length
-                    counts = {}
-                    while b.pos < end:
-                        cid = b.u("H")
-                        counts[cid] = b.u("Q")
-                pos += 9 + length
-        except (struct.error, _Short, UnicodeDecodeError) as exc:
-            self.summary_error = f"summary unreadable ({exc}); channels taken from the data section"
+        if problem is not None:
+            self.summary_error = f"summary unreadable ({problem}); channels taken from the data section"
             return
         self._schemas.update(schemas)
         for cid, schema_id, topic, enc, meta in channels.values():
