@@ -379,3 +379,24 @@ def test_iter_chunks_groups_topics_per_chunk(recorded):
     for g in groups:  # a chunk covers one time window for every topic
         hip, tick = g[T.TOPIC_HIP_ANGLES].log_time_ns, g[T.TOPIC_CONTROLLER_TICK].log_time_ns
         assert abs(int(hip[0]) - int(tick[0])) < 5_000_000
+
+
+@pytest.mark.parametrize("field_byte", [1, 6])  # low and high bytes of the record length
+def test_damaged_chunk_length_resumes_at_the_next_listed_chunk(recorded, tmp_path, field_byte):
+    """A flipped length field must not lose the chunks after it when the summary lists them."""
+    blocks, _, data, summary = recorded
+    chunk = summary.chunk_indexes[4]
+    corrupt = bytearray(data)
+    corrupt[chunk.chunk_start_offset + field_byte] ^= 0x40
+    path = tmp_path / "len.mcap"
+    path.write_bytes(bytes(corrupt))
+    log = read_log(path)
+    assert log.damage is not None
+    recovered = _check_values(log, blocks)
+    # everything outside the damaged chunk is recovered (the chunk itself too when its data
+    # still passes the CRC: a longer length field only swallows the message index after it)
+    total = sum(len(b["stamp_ns"]) for b in blocks.values())
+    in_chunk = sum(int(np.sum((b["stamp_ns"] >= chunk.message_start_time)
+                              & (b["stamp_ns"] <= chunk.message_end_time))) for b in blocks.values())
+    assert recovered >= total - in_chunk
+    assert "resumed at the next chunk" in log.damage.reason or log.damage.skipped_chunks

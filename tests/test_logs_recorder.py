@@ -179,3 +179,10 @@ def test_recorder_rejects_bad_input(tmp_path):
         with pytest.raises(InputError, match="range"):
             rec.write_batch({T.TOPIC_HIP_ANGLES: {"stamp_ns": [1], "seq": [-1], "left_rad": [0.0],
                                                   "right_rad": [0.0]}})
+
+
+def test_invalid_session_info_creates_no_file(tmp_path):
+    for bad in ({"subject": "x"}, SESSION_INFO | {"seed": -1}):
+        with pytest.raises(InputError):
+            Recorder(tmp_path / "bad.mcap", bad)
+        assert not (tmp_path / "bad.mcap").exists()

@@ -290,6 +290,7 @@ class LogReader:
         self.summary_message_count: int | None = None
         self._data_end = self.file_bytes
         self._footer_ok = False
+        self._chunk_offsets = np.zeros(0, dtype=np.int64)  # from the summary's chunk indexes
         self._read_footer_and_summary()
         self.damage: Damage | None = None
         self.counts: dict[int, int] = {}
@@ -393,6 +394,7 @@ class LogReader:
         self._file.seek(summary_start)
         check = 0
         schemas, channels, counts, total = {}, {}, None, None
+        chunk_offsets: list[int] = []
         problem = None
         pos = summary_start
         try:
@@ -415,6 +417,8 @@ class LogReader:
                     elif op == _OP["channel"]:
                         channel = _parse_channel(body)
                         channels[channel[0]] = channel
+                    elif op == _OP["chunk_index"] and length >= 24:
+                        chunk_offsets.append(struct.unpack_from("<Q", body, 16)[0])
                     elif op == _OP["statistics"]:
                         b = _Body(body)
                         total = b.u("Q")
@@ -447,6 +451,7 @@ class LogReader:
         self.has_summary = True
         # a data section stops at DataEnd; without one, at the summary
         self._data_end = summary_start
+        self._chunk_offsets = np.unique(np.array(chunk_offsets, dtype=np.int64))
 
     def _add_channel(self, cid: int, schema_id: int, topic: str, encoding: str, meta: dict) -> None:
         name, schema_encoding, _ = self._schemas.get(schema_id, ("", "", b""))
@@ -523,8 +528,19 @@ class LogReader:
                 break
             head = f.read(9)
             op, length = _unpack_head(head, 0)
-            if length > end - pos - 9:
+            early_end = op in (_OP["data_end"], _OP["footer"]) and self._next_listed_chunk(pos) is not None
+            if op == 0 or length > end - pos - 9 or early_end:
                 what = _OP_NAMES.get(op, f"opcode {op:#04x}")
+                resume = self._next_listed_chunk(pos)
+                if self._footer_ok and resume is not None:
+                    # the footer is intact, so this is corruption, not truncation: continue at
+                    # the next chunk the summary lists
+                    yield from flush_chunk()
+                    reasons.append(f"corrupt {what} record header at byte {pos}: resumed at the "
+                                   f"next chunk listed in the summary (byte {resume})")
+                    f.seek(resume)
+                    pos = resume
+                    continue
                 if op == _OP["chunk"]:
                     try:
                         usize = _parse_chunk_header(f.read(min(length, end - pos - 9, 64)))[2]
@@ -550,7 +566,16 @@ class LogReader:
             if op == _OP["message_index"] and pending:
                 pending[2].append(body)
                 continue
+            failed_before = len(skipped)
             yield from flush_chunk()
+            if len(skipped) > failed_before:
+                # a chunk whose length field was damaged may have swallowed the chunks after
+                # it: go back to the next chunk the summary lists, if we passed it
+                resume = self._next_listed_chunk(skipped[-1].offset)
+                if resume is not None and resume < pos - 9 - length:
+                    f.seek(resume)
+                    pos = resume
+                    continue
             if op == _OP["footer"]:
                 break
             try:
@@ -585,6 +610,10 @@ class LogReader:
         yield from flush_chunk()
         yield from flush_unchunked()
         self._finish_damage(pos, reasons, skipped, saw_data_end, partial_estimate)
+
+    def _next_listed_chunk(self, pos: int) -> int | None:
+        later = self._chunk_offsets[self._chunk_offsets > pos]
+        return int(later[0]) if later.size else None
 
     def _finish_damage(self, pos, reasons, skipped, saw_data_end, partial_estimate) -> None:
         recovered = sum(self.counts.values())

@@ -182,6 +182,8 @@ class Recorder:
             self._channel_records.append(record)
             record.write(head)
 
+        session = self._session_message(session_info)  # validate before creating the file
+        self._closed = True
         self._file = open(self._write_path, "wb")
         self._closed = False
         self._file.write(MAGIC + head.end())
@@ -189,7 +191,7 @@ class Recorder:
         self._reset_chunk()
         self._start_time: int | None = None
         self._end_time = 0
-        self._write_session_info(session_info)
+        self._append_one(self._channels[_topics.TOPIC_SESSION_INFO], *session)
 
     # ------------------------------------------------------------------ public API
     def write(self, topic: str, **fields: object) -> None:
@@ -330,7 +332,7 @@ class Recorder:
                 f"unknown topic {topic!r}; this recorder writes {sorted(self._channels)}"
             ) from None
 
-    def _write_session_info(self, info: Mapping[str, object]) -> None:
+    def _session_message(self, info: Mapping[str, object]) -> tuple[int, bytes]:
         missing = [key for key in REQUIRED_SESSION_FIELDS if key not in info]
         if missing:
             raise InputError(f"session_info lacks {missing}; required: {list(REQUIRED_SESSION_FIELDS)}")
@@ -346,9 +348,12 @@ class Recorder:
         message = {f.name: ("" if f.is_string else 0) for f in fields}
         message["software_version"] = _version()
         message.update(info)
-        self._write_variable(channel, message)
+        return self._encode_variable(channel, message)
 
     def _write_variable(self, channel: _Channel, fields: Mapping[str, object]) -> None:
+        self._append_one(channel, *self._encode_variable(channel, fields))
+
+    def _encode_variable(self, channel: _Channel, fields: Mapping[str, object]) -> tuple[int, bytes]:
         if channel.encoder is None:
             from mcap_ros2._dynamic import serialize_dynamic
 
@@ -357,8 +362,7 @@ class Recorder:
             payload = channel.encoder(dict(fields))
         except Exception as exc:  # noqa: BLE001 - mcap_ros2 raises assorted types on bad values
             raise InputError(f"{channel.topic}: cannot encode {dict(fields)}: {exc}") from None
-        stamp = int(fields.get("stamp_ns", 0) or 0)
-        self._append_one(channel, stamp, payload)
+        return int(fields.get("stamp_ns", 0) or 0), payload
 
     def _reset_chunk(self) -> None:
         self._buf = bytearray()
