@@ -100,10 +100,6 @@ class FixedLayout:
     def dtype_for(self, little_endian: bool) -> np.dtype:
         return self.dtype if little_endian else self.dtype.newbyteorder(">")
 
-    def native_dtype(self) -> np.dtype:
-        """A packed native-order dtype with the same field names (for decoded results)."""
-        return np.dtype([(name, self.dtype.fields[name][0].newbyteorder("=")) for name in self.fields])
-
     def pack(self, values: Mapping[str, object], n: int | None = None) -> np.ndarray:
         """Encode ``n`` messages from ``{field: array or scalar}`` into a (n, 4 + size) uint8 array.
 
@@ -128,38 +124,34 @@ class FixedLayout:
         return out
 
     def unpack(self, payloads: np.ndarray) -> np.ndarray:
-        """Decode a (n, >= 4 + size) uint8 array of CDR payloads into a native structured array.
+        """Decode a (n, >= 4 + size) uint8 array of CDR payloads into an array of ``dtype``.
 
-        Each row's encapsulation header selects its byte order; any other encapsulation kind
-        raises InputError.
+        Each row's encapsulation header selects its byte order (big-endian rows are
+        converted); any other encapsulation kind raises InputError.
         """
-        n = payloads.shape[0]
         if payloads.ndim != 2 or payloads.shape[1] < HEADER_SIZE + self.size:
             raise InputError(
                 f"{self.type_name}: payloads of {payloads.shape[1] if payloads.ndim == 2 else '?'} "
                 f"bytes, expected at least {HEADER_SIZE + self.size}"
             )
-        kind = payloads[:, 1]
+        n = payloads.shape[0]
         body = np.ascontiguousarray(payloads[:, HEADER_SIZE:HEADER_SIZE + self.size])
-        out = np.empty(n, dtype=self.native_dtype())
+        kind = payloads[:, 1]
         little = kind == 1
-        if bool(np.all(little)) and bool(np.all(payloads[:, 0] == 0)):
-            view = body.view(self.dtype).reshape(n)
-            for name in self.fields:
-                out[name] = view[name]
-            return out
-        if bool(np.any(payloads[:, 0] != 0)) or bool(np.any((kind != 0) & (kind != 1))):
-            bad = int(np.flatnonzero((payloads[:, 0] != 0) | ((kind != 0) & (kind != 1)))[0])
+        valid = (payloads[:, 0] == 0) & (little | (kind == 0))
+        if not valid.all():
+            bad = int(np.flatnonzero(~valid)[0])
             raise InputError(
                 f"{self.type_name}: message {bad} has encapsulation "
                 f"{bytes(payloads[bad, :2]).hex()}, expected 0001 (CDR_LE) or 0000 (CDR_BE)"
             )
+        if little.all():
+            return body.view(self.dtype).reshape(n)
+        out = np.empty(n, dtype=self.dtype)
         for flag in (True, False):
             rows = np.flatnonzero(little == flag)
             if rows.size:
-                view = body[rows].view(self.dtype_for(flag)).reshape(rows.size)
-                for name in self.fields:
-                    out[name][rows] = view[name]
+                out[rows] = body[rows].view(self.dtype_for(flag)).reshape(rows.size).astype(self.dtype)
         return out
 
     def struct(self) -> struct.Struct:

@@ -31,7 +31,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 
 from gaitsym.errors import InputError
 from gaitsym.logs import schema as _schema
@@ -861,7 +860,8 @@ class LogReader:
 def _rows(buf: np.ndarray, starts: np.ndarray, width: int) -> np.ndarray:
     """Copy ``width`` bytes at each start into a (n, width) array (row copies, not per-byte
     fancy indexing: about 20x faster). Every start + width must lie within ``buf``."""
-    return sliding_window_view(buf, width)[starts]
+    windows = np.ndarray((buf.size - width + 1, width), dtype=np.uint8, buffer=buf, strides=(1, 1))
+    return windows[starts]
 
 
 def _matrix_from_payloads(payloads: tuple[bytes, ...]) -> np.ndarray | None:
