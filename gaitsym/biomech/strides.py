@@ -16,6 +16,8 @@ crossover, and the other foot not on that plate during the stance.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pandas as pd
 
@@ -23,7 +25,7 @@ from gaitsym.biomech.c3d import C3DTrial
 from gaitsym.biomech.events import EventTable, foot_over_plate
 from gaitsym.biomech.model import SIDES, LowerBodyModel
 
-__all__ = ["stride_table", "STRIDE_COLUMNS", "stance_mask"]
+__all__ = ["stride_table", "STRIDE_COLUMNS", "stance_mask", "contact_mask"]
 
 STRIDE_COLUMNS = [
     "stride", "side", "start_frame", "end_frame", "start_s", "end_s", "duration_s",
@@ -40,20 +42,37 @@ def _loaded(trial: C3DTrial, plate: int, frame: int, low_n: float) -> bool:
     return bool(fz[k] > low_n)
 
 
-def _stances(events: EventTable, side: str) -> list[tuple[int, int, pd.Series, pd.Series]]:
+@dataclass(frozen=True)
+class _Event:
+    frame: int
+    source: str
+    plate: int
+
+
+def _side_events(events: EventTable, side: str) -> dict[str, list[_Event]]:
     r = events.rows
-    own = r[r.side == side].sort_values("frame", kind="stable")
+    own = r[r.side == side]
+    out = {}
+    for kind in ("strike", "off"):
+        k = own[own.event == kind].sort_values("frame", kind="stable")
+        out[kind] = [_Event(int(f), str(s), int(p))
+                     for f, s, p in zip(k.frame.to_numpy(), k.source.to_numpy(), k.plate.to_numpy())]
+    return out
+
+
+def _stances(events: EventTable, side: str) -> list[tuple[_Event, _Event]]:
+    """(strike, foot off) pairs: each strike with the first foot off before the next one."""
+    ev = _side_events(events, side)
+    offs = np.array([e.frame for e in ev["off"]], dtype=int)
+    strikes = ev["strike"]
     out = []
-    strikes = own[own.event == "strike"]
-    for _, hs in strikes.iterrows():
-        offs = own[(own.event == "off") & (own.frame > hs.frame)]
-        nxt = strikes[strikes.frame > hs.frame]
-        if offs.empty:
+    for i, hs in enumerate(strikes):
+        j = int(np.searchsorted(offs, hs.frame, side="right"))
+        if j >= offs.size:
             continue
-        to = offs.iloc[0]
-        if not nxt.empty and to.frame >= nxt.iloc[0].frame:
+        if i + 1 < len(strikes) and offs[j] >= strikes[i + 1].frame:
             continue
-        out.append((int(hs.frame), int(to.frame), hs, to))
+        out.append((hs, ev["off"][j]))
     return out
 
 
@@ -64,16 +83,26 @@ def stance_mask(events: EventTable, n_frames: int, side: str) -> np.ndarray:
     whole contact: from the strike to the last sample above the low threshold (past the
     foot-off event, which is where the force falls through the high threshold)."""
     plate = np.full(n_frames, -1, dtype=int)
-    for hs_f, to_f, hs, to in _stances(events, side):
+    run_end = {(c.plate, c.start_frame): c.run_end_sample // events.ratio
+               for c in events.contacts}
+    for hs, to in _stances(events, side):
         if not (hs.source == "force" and to.source == "force" and hs.plate == to.plate):
             continue
-        end = to_f
-        for c in events.contacts:
-            if c.plate == hs.plate and c.start_frame == hs_f:
-                end = max(to_f, c.run_end_sample // events.ratio)
-                break
-        plate[hs_f:min(end, n_frames - 1) + 1] = int(hs.plate)
+        end = max(to.frame, run_end.get((hs.plate, hs.frame), to.frame))
+        plate[hs.frame:min(end, n_frames - 1) + 1] = hs.plate
     return plate
+
+
+def contact_mask(events: EventTable, n_frames: int, side: str) -> np.ndarray:
+    """Per frame, whether the foot is on the ground (strike to the next foot off)."""
+    mask = np.zeros(n_frames, dtype=bool)
+    ev = _side_events(events, side)
+    offs = np.array([e.frame for e in ev["off"]], dtype=int)
+    for hs in ev["strike"]:
+        j = int(np.searchsorted(offs, hs.frame, side="right"))
+        end = int(offs[j]) if j < offs.size else n_frames - 1
+        mask[hs.frame:end + 1] = True
+    return mask
 
 
 def stride_table(trial: C3DTrial, model: LowerBodyModel, events: EventTable,
@@ -81,35 +110,38 @@ def stride_table(trial: C3DTrial, model: LowerBodyModel, events: EventTable,
                  low_n: float = 20.0) -> pd.DataFrame:
     """The stride table of one trial (see the module docstring for the columns)."""
     rows: list[dict] = []
-    r = events.rows
     rate = trial.point_rate_hz
     stances = {s: _stances(events, s) for s in SIDES}
     for side in SIDES:
         other = "right" if side == "left" else "left"
-        strikes = r[(r.side == side) & (r.event == "strike")].sort_values("frame")
-        frames = strikes.frame.to_numpy()
-        for i in range(len(frames) - 1):
-            a, b = int(frames[i]), int(frames[i + 1])
-            hs, hs2 = strikes.iloc[i], strikes.iloc[i + 1]
-            offs = r[(r.side == side) & (r.event == "off") & (r.frame > a) & (r.frame < b)]
-            to = offs.iloc[0] if len(offs) == 1 else None
+        ev = _side_events(events, side)
+        strikes = ev["strike"]
+        offs = np.array([e.frame for e in ev["off"]], dtype=int)
+        o_start = np.array([hs.frame for hs, _ in stances[other]], dtype=int)
+        o_end = np.array([to.frame for _, to in stances[other]], dtype=int)
+        for i in range(len(strikes) - 1):
+            hs, hs2 = strikes[i], strikes[i + 1]
+            a, b = hs.frame, hs2.frame
+            j0 = int(np.searchsorted(offs, a, side="right"))
+            j1 = int(np.searchsorted(offs, b, side="left"))
+            to = ev["off"][j0] if j1 - j0 == 1 else None
             srcs = {hs.source, hs2.source} | ({to.source} if to is not None else set())
             source = srcs.pop() if len(srcs) == 1 else "mixed"
             crossover = False
-            for ev in (hs, to):
-                if ev is None or ev.source != "kinematic" or not trial.plates:
+            for e in (hs, to):
+                if e is None or e.source != "kinematic" or not trial.plates:
                     continue
                 # a kinematic event while a plate under this foot is loaded: a crossover
-                if any(_loaded(trial, p.index, int(ev.frame), low_n)
-                       and foot_over_plate(model, side, p, int(ev.frame))
+                if any(_loaded(trial, p.index, e.frame, low_n)
+                       and foot_over_plate(model, side, p, e.frame)
                        for p in trial.plates):
                     crossover = True
-            plate = int(hs.plate) if (to is not None and hs.source == "force"
-                                      and to.source == "force" and hs.plate == to.plate) else -1
-            if plate >= 0 and to is not None:
-                for o_hs, o_to, ohs, oto in stances[other]:
-                    if o_to < a or o_hs > int(to.frame):
-                        continue
+            plate = hs.plate if (to is not None and hs.source == "force"
+                                 and to.source == "force" and hs.plate == to.plate) else -1
+            if plate >= 0 and to is not None and o_start.size:
+                overlap = np.flatnonzero((o_end >= a) & (o_start <= to.frame))
+                for k in overlap:
+                    ohs, oto = stances[other][k]
                     if (ohs.plate == plate and ohs.source == "force") or \
                             (oto.plate == plate and oto.source == "force"):
                         crossover = True
@@ -117,7 +149,7 @@ def stride_table(trial: C3DTrial, model: LowerBodyModel, events: EventTable,
             rows.append(dict(
                 side=side, start_frame=a, end_frame=b, start_s=a / rate, end_s=b / rate,
                 duration_s=(b - a) / rate,
-                foot_off_pct=100.0 * (int(to.frame) - a) / (b - a) if to is not None else np.nan,
+                foot_off_pct=100.0 * (to.frame - a) / (b - a) if to is not None else np.nan,
                 event_source=source, plate=plate, crossover=crossover,
                 _complete=to is not None and not np.isnan(flex).any(),
                 _flex=flex,

@@ -21,7 +21,7 @@ from gaitsym.biomech.filtering import DEFAULT_CUTOFF_HZ, DEFAULT_ORDER, lowpass
 from gaitsym.biomech.markersets import PLUG_IN_GAIT, MarkerSet
 from gaitsym.biomech.model import SIDES, LowerBodyModel, lower_body_model
 from gaitsym.biomech.segments import segment_table
-from gaitsym.biomech.strides import stance_mask, stride_table
+from gaitsym.biomech.strides import contact_mask, stance_mask, stride_table
 from gaitsym.biomech.subject import Subject, merge_subject, subject_from_c3d_parameters
 from gaitsym.errors import InputError
 
@@ -116,7 +116,6 @@ def hip_moments(model: LowerBodyModel, events: EventTable, plate_signals, body_m
     table = segment_table(segment_parameters)
     n = model.pelvis.shape[0]
     out = {}
-    r = events.rows
     for side in SIDES:
         s = model.side(side)
         plate = stance_mask(events, n, side)
@@ -135,12 +134,7 @@ def hip_moments(model: LowerBodyModel, events: EventTable, plate_signals, body_m
         local = np.einsum("nji,nj->ni", s.thigh, hip.moment_nm)
         flex = -local[:, 1] / body_mass_kg
         # on the ground but not measured: unknown
-        own = r[r.side == side].sort_values("frame")
-        contact = np.zeros(n, dtype=bool)
-        for _, hs in own[own.event == "strike"].iterrows():
-            offs = own[(own.event == "off") & (own.frame > hs.frame)]
-            end = int(offs.frame.iloc[0]) if len(offs) else n - 1
-            contact[int(hs.frame):end + 1] = True
+        contact = contact_mask(events, n, side)
         flex[contact & (plate < 0)] = np.nan
         out[side] = (flex, plate)
     return out
