@@ -400,3 +400,25 @@ def test_damaged_chunk_length_resumes_at_the_next_listed_chunk(recorded, tmp_pat
                               & (b["stamp_ns"] <= chunk.message_end_time))) for b in blocks.values())
     assert recovered >= total - in_chunk
     assert "resumed at the next chunk" in log.damage.reason or log.damage.skipped_chunks
+
+
+def test_fast_path_equals_mcap_ros2_on_a_recorded_log(recorded):
+    """Field for field, on the same file, for every gaitsym fixed-size topic."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    _, path, _, _ = recorded
+    topics = [T.TOPIC_HIP_ANGLES, T.TOPIC_SEA_STATE, T.TOPIC_CONTROLLER_TICK, T.TOPIC_BO_EPISODE]
+    log = read_log(path, topics)
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        reference: dict[str, list] = {}
+        for _, channel, message, decoded in reader.iter_decoded_messages(topics=topics):
+            reference.setdefault(channel.topic, []).append((message.log_time, decoded))
+    for topic in topics:
+        data = log.topics[topic]
+        assert data.log_time_ns.tolist() == [t for t, _ in reference[topic]]
+        for name in data.data.dtype.names:
+            assert data.data[name].tolist() == [getattr(m, name) for _, m in reference[topic]], (topic, name)
+        frame = data.to_pandas()
+        assert list(frame.columns) == ["log_time_ns", *data.data.dtype.names]

@@ -186,3 +186,16 @@ def test_invalid_session_info_creates_no_file(tmp_path):
         with pytest.raises(InputError):
             Recorder(tmp_path / "bad.mcap", bad)
         assert not (tmp_path / "bad.mcap").exists()
+
+
+def test_extra_topics_for_replayed_outputs(tmp_path, blocks):
+    replay_topic = "/gaitsym/replay/controller_tick"
+    path = tmp_path / "replayed.mcap"
+    ticks = blocks[T.TOPIC_CONTROLLER_TICK]
+    with Recorder(path, SESSION_INFO, extra_topics={replay_topic: "gaitsym_msgs/ControllerTick"},
+                  atomic=True) as rec:
+        rec.write_batch({T.TOPIC_CONTROLLER_TICK: ticks, replay_topic: ticks})
+    log = read_log(path)
+    assert np.array_equal(log.topics[replay_topic].data, log.topics[T.TOPIC_CONTROLLER_TICK].data)
+    with pytest.raises(InputError, match="already"):
+        Recorder(tmp_path / "x.mcap", SESSION_INFO, extra_topics={T.TOPIC_HIP_ANGLES: "gaitsym_msgs/HipAngles"})

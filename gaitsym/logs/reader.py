@@ -956,8 +956,9 @@ def read_log(path: str | os.PathLike, topics: Iterable[str] | None = None) -> Lo
     """Read (the intact part of) a log into memory, one :class:`TopicData` per topic.
 
     Channels that cannot be decoded are listed in ``Log.undecodable``; InputError if one of
-    the explicitly requested ``topics`` is undecodable or absent. Damage is in ``Log.damage``
-    (never raised: the caller decides, e.g. the CLI exits 3).
+    the explicitly requested ``topics`` is undecodable (a requested topic without messages is
+    simply absent from ``Log.topics``). Damage is in ``Log.damage`` (never raised: the caller
+    decides, e.g. the CLI exits 3).
     """
     wanted = None if topics is None else list(topics)
     pieces: dict[str, list[Block]] = {}
