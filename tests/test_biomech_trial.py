@@ -118,3 +118,35 @@ def test_marker_set_mapping(tmp_path):
     res = analyse_trial(out, marker_set=mset)
     ref = analyse_trial(src)
     pd.testing.assert_frame_equal(res.curves, ref.curves)
+
+
+def test_without_plates_events_are_kinematic_and_moments_nan():
+    import dataclasses
+
+    trial = read_c3d(need("biomechzoo/HC002D06.c3d"))
+    res = analyse_trial(dataclasses.replace(trial, plates=()))
+    assert set(res.events.source) == {"kinematic"}
+    assert res.curves.hip_flexion_moment_nm_per_kg.isna().all()
+    assert res.strides.usable.sum() == 4 and not res.strides.kinetics_usable.any()
+
+
+def test_y_up_lab_frame_is_refused():
+    import dataclasses
+
+    trial = read_c3d(need("biomechzoo/HC002D06.c3d"))
+    swap = trial.points[:, :, [0, 2, 1]].copy()  # y <-> z: a y-up lab
+    swap[:, :, 2] *= -1.0
+    with pytest.raises(InputError, match="z-up global frame"):
+        analyse_trial(dataclasses.replace(trial, points=swap))
+
+
+def test_cluster_marker_set_with_stored_joint_centres():
+    """OpenSim's walking2.c3d (cluster markers, stored LHJC/LKJC/LAJC, no subject data)."""
+    path = need("opensim-core/walking2.c3d")
+    mset = load_marker_set(MARKERSETS / "cast_clusters.toml")
+    with pytest.raises(InputError, match="body mass unknown"):
+        analyse_trial(path, marker_set=mset, joint_centres="file")
+    res = analyse_trial(path, marker_set=mset, joint_centres="file", body_mass_kg=72.0)
+    flex = res.curves.hip_flexion_deg
+    assert flex.notna().sum() > 400 and flex.max() < 70 and flex.min() > -30
+    assert res.strides.usable.any()

@@ -120,6 +120,13 @@ def lower_body_model(
         sacrum = 0.5 * (mk("LPSI") + mk("RPSI"))
     lasi, rasi = mk("LASI"), mk("RASI")
     origin, pelvis = jc.pelvis_frame(lasi, rasi, sacrum)
+    up = float(np.nanmedian(pelvis[:, 2, 2])) if np.isfinite(pelvis[:, 2, 2]).any() else np.nan
+    if not up > 0.5:
+        raise InputError(
+            f"{trial.path}: the pelvis' superior axis is not along the lab's +z (median z "
+            f"component {up:.2f}); gaitsym needs a z-up global frame (C3D/Vicon default) "
+            "and the ASIS/PSIS markers present; re-export the trial z-up"
+        )
     radius = (subject.marker_diameter_mm or DEFAULT_MARKER_DIAMETER_MM) / 2.0
     inter_asis = subject.inter_asis_distance_mm
     if inter_asis is None:
