@@ -24,7 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mass", metavar="KG", type=float,
                         help="body mass in kg (overrides the subject file and the C3D)")
     parser.add_argument("--marker-set", metavar="FILE",
-                        help="marker-set mapping (TOML) for labels other than Plug-in Gait's")
+                        help="marker-set mapping (TOML) for labels other than Plug-in Gait's, "
+                        "or a shipped one by name: helen_hayes, cast_clusters")
     parser.add_argument("--joint-centres", choices=("computed", "file"), default="computed",
                         help="compute hip/knee/ankle centres (default) or use those stored "
                         "in the file (LHJC/RHJC or PiG's LFEP/LFEO/LTIO ...)")

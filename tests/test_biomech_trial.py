@@ -150,3 +150,12 @@ def test_cluster_marker_set_with_stored_joint_centres():
     flex = res.curves.hip_flexion_deg
     assert flex.notna().sum() > 400 and flex.max() < 70 and flex.min() > -30
     assert res.strides.usable.any()
+
+
+def test_shipped_marker_sets_by_name():
+    from gaitsym.biomech.markersets import shipped_marker_sets
+
+    assert {"helen_hayes", "cast_clusters"} <= set(shipped_marker_sets())
+    assert load_marker_set("helen_hayes").label("SACR") == "V.Sacral"
+    with pytest.raises(InputError, match="not found"):
+        load_marker_set("no_such_set")

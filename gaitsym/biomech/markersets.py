@@ -24,7 +24,7 @@ from pathlib import Path
 from gaitsym.biomech.subject import read_toml
 from gaitsym.errors import InputError
 
-__all__ = ["MarkerSet", "PLUG_IN_GAIT", "load_marker_set", "POINT_NAMES"]
+__all__ = ["MarkerSet", "PLUG_IN_GAIT", "load_marker_set", "shipped_marker_sets", "POINT_NAMES"]
 
 POINT_NAMES = ("LASI", "RASI", "LPSI", "RPSI", "SACR", "LTHI", "LKNE", "LTIB", "LANK",
                "LHEE", "LTOE", "RTHI", "RKNE", "RTIB", "RANK", "RHEE", "RTOE")
@@ -52,8 +52,18 @@ _DEFAULT_JC = {
 PLUG_IN_GAIT = MarkerSet("Plug-in Gait lower body", {p: p for p in POINT_NAMES}, _DEFAULT_JC)
 
 
+def shipped_marker_sets() -> dict[str, Path]:
+    """The mapping files shipped with gaitsym (name -> path), e.g. ``helen_hayes``."""
+    folder = Path(__file__).resolve().with_name("markersets")
+    return {p.stem: p for p in sorted(folder.glob("*.toml"))}
+
+
 def load_marker_set(path: str | Path) -> MarkerSet:
-    """Read a marker-set mapping file (TOML, see the module docstring)."""
+    """Read a marker-set mapping file (TOML, see the module docstring); a bare name such as
+    ``helen_hayes`` or ``cast_clusters`` selects a mapping shipped with gaitsym."""
+    shipped = shipped_marker_sets()
+    if not Path(path).exists() and str(path) in shipped:
+        path = shipped[str(path)]
     where = str(path)
     data = read_toml(path, "marker-set file")
     pts = data.get("points")
