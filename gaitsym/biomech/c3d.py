@@ -252,8 +252,8 @@ def _finish_plate(index: int, ptype: int, force: np.ndarray, w_origin: np.ndarra
     return ForcePlate(index, ptype, force, w_origin, cop, free, corners, rot, threshold_n)
 
 
-def _plates(path: str, params: dict, analogs: np.ndarray, analog_labels: list[str],
-            reread, threshold_n: float) -> tuple[ForcePlate, ...]:
+def _plates(path: str, params: dict, analogs: np.ndarray, reread,
+            threshold_n: float) -> tuple[ForcePlate, ...]:
     n_used = int(_scalar(_value(params, "FORCE_PLATFORM", "USED"), 0) or 0)
     if n_used == 0:
         return ()
@@ -306,8 +306,8 @@ def _plates(path: str, params: dict, analogs: np.ndarray, analog_labels: list[st
             if cal_arr.size < 36 * (i + 1):
                 raise _fail(path, f"force platform {i + 1} is TYPE 4 but "
                                   "FORCE_PLATFORM:CAL_MATRIX is missing")
-            mat = cal_arr.reshape(-1, 6, 6)[i] if cal_arr.ndim == 3 else cal_arr.reshape(6, 6)
-            mat = cal_arr[:, :, i] if cal_arr.ndim == 3 else mat
+            # ezc3d gives CAL_MATRIX as (6, 6, n_plates); outputs = CAL @ channels
+            mat = cal_arr[:, :, i] if cal_arr.ndim == 3 else cal_arr.reshape(6, 6)
             raw = raw @ mat.T
         f_units = [units[c] if c < len(units) else "N" for c in ch]
         f_scale = _unit_factor(path, f_units[0], _FORCE_TO_N, "force")
@@ -418,7 +418,7 @@ def read_c3d(path: str | os.PathLike, *, cop_threshold_n: float = DEFAULT_COP_TH
         except (RuntimeError, ValueError, IndexError) as exc:
             raise _fail(spath, f"ezc3d cannot extract the force platforms ({exc})") from None
 
-    plates = _plates(spath, params, analogs, analog_labels, reread, cop_threshold_n)
+    plates = _plates(spath, params, analogs, reread, cop_threshold_n)
     if plates and rate > 0 and a_rate > 0:
         ratio = a_rate / rate
         if abs(ratio - round(ratio)) > 1e-6:
