@@ -118,13 +118,20 @@ def main() -> None:
     r = args.repeats
 
     slices = [minute_slices(m) for m in range(10)]
-    seconds, count = timed(lambda: write_log(ten, 10, slices=slices), r)
+    bare = folder / "no_joint_states.mcap"
+    with_js, without_js = [], []
+    for _ in range(r):  # alternate, so load changes on the shared machine hit both alike
+        t0 = time.perf_counter()
+        count = write_log(ten, 10, slices=slices)
+        with_js.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        count_bare = write_log(bare, 10, joint_state_every=0, slices=slices)
+        without_js.append(time.perf_counter() - t0)
+    del slices
+    seconds, seconds_bare = statistics.median(with_js), statistics.median(without_js)
     print(f"record 10 min (write_batch, 1-s slices): {count} messages, median {seconds:.3f} s "
           f"-> {count / seconds:,.0f} msg/s, {600 / seconds:.0f}x real time; "
           f"file {ten.stat().st_size / 1e6:.1f} MB")
-    bare = folder / "no_joint_states.mcap"
-    seconds_bare, count_bare = timed(lambda: write_log(bare, 10, joint_state_every=0, slices=slices), r)
-    del slices
     print(f"  without /joint_states: {count_bare} messages, median {seconds_bare:.3f} s, "
           f"file {bare.stat().st_size / 1e6:.1f} MB (/joint_states at 50 Hz costs "
           f"{100 * (seconds / seconds_bare - 1):+.0f}% write time, "

@@ -107,8 +107,8 @@ class Recorder:
     chunk_size, chunk_duration_ns:
         A chunk closes when its uncompressed records reach ``chunk_size`` bytes or its log
         times span ``chunk_duration_ns``.
-    compression:
-        ``"zstd"`` (default) or ``"none"``.
+    compression, compression_level:
+        ``"zstd"`` (default, level 3 like mcap's writer; 1 is faster) or ``"none"``.
     joint_state_every:
         Also write a ``sensor_msgs/JointState`` on ``/joint_states`` for every n-th
         hip-angle message (8 -> 50 Hz at 400 Hz; 1 = every sample; 0 = none).
@@ -130,6 +130,7 @@ class Recorder:
         chunk_size: int = 1 << 20,
         chunk_duration_ns: int = 1_000_000_000,
         compression: str = "zstd",
+        compression_level: int = 3,
         joint_state_every: int = 8,
         extra_topics: Mapping[str, str] | None = None,
         fsync: bool = False,
@@ -137,6 +138,8 @@ class Recorder:
     ) -> None:
         if compression not in ("zstd", "none"):
             raise InputError(f"compression {compression!r}: expected 'zstd' or 'none'")
+        if not 1 <= compression_level <= 22:
+            raise InputError(f"compression_level={compression_level}: zstd levels are 1..22")
         if chunk_size < 1 or chunk_duration_ns < 1:
             raise InputError(
                 f"chunk_size={chunk_size}, chunk_duration_ns={chunk_duration_ns}: both must be >= 1"
@@ -149,6 +152,7 @@ class Recorder:
         self._chunk_size = int(chunk_size)
         self._chunk_duration_ns = int(chunk_duration_ns)
         self._compression = compression
+        self._level = int(compression_level)
         self._joint_every = int(joint_state_every)
         self._fsync = fsync
         self._joint_template = _joint_state_template() if self._joint_every else None
@@ -483,7 +487,7 @@ class Recorder:
         if self._compression == "zstd":
             import zstandard
 
-            compressed = zstandard.ZstdCompressor(level=3).compress(data)
+            compressed = zstandard.ZstdCompressor(level=self._level).compress(data)
             compression = "zstd"
         else:
             compressed, compression = data, ""
