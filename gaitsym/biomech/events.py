@@ -10,10 +10,10 @@
    above ``high_n`` (rising through 20 N, falling through 50 N: the pair with which the
    Vicon events of the gaitalytics treadmill file agree best). A kinematic event is
    replaced by the nearest plate onset (strike) or end (foot off) within
-   ``search_frames`` when that foot is over that plate at that time.
-   Plate events found within ``search_frames`` calibrate Zeni's bias (median lag per side
+   ``search_s`` (0.1 s) when that foot is over that plate at that time.
+   Plate events found within ``search_s`` calibrate Zeni's bias (median lag per side
    and event kind, trial by trial); a plate event is then kept only if it lies within
-   ``agree_frames`` of the calibrated kinematic event, and only if the force passes
+   ``agree_s`` (0.025 s: 2 frames at 100 Hz, 3 at 120 Hz) of the calibrated kinematic event, and only if the force passes
    between the two thresholds within ``max_transition_s`` (a foot landing on or leaving a
    belt the other foot also loads makes a slow ramp instead).
 3. A strike or foot off with no agreeing plate event is the calibrated kinematic event
@@ -158,8 +158,8 @@ def foot_over_plate(model: LowerBodyModel, side: str, plate: ForcePlate, frame: 
 
 def detect_events(trial: C3DTrial, model: LowerBodyModel, *,
                   use_plates: bool = True, low_n: float = DEFAULT_LOW_N,
-                  high_n: float = DEFAULT_HIGH_N, search_frames: int = 10,
-                  agree_frames: int = 2, max_transition_s: float = 0.04) -> EventTable:
+                  high_n: float = DEFAULT_HIGH_N, search_s: float = 0.10,
+                  agree_s: float = 0.025, max_transition_s: float = 0.04) -> EventTable:
     """Strikes and foot offs per side: plate events where a foot is on a plate, Zeni
     kinematic events elsewhere (see the module docstring)."""
     kin = kinematic_events(model)
@@ -171,6 +171,8 @@ def detect_events(trial: C3DTrial, model: LowerBodyModel, *,
     starts = np.array([c.start_frame for c in contacts], dtype=int)
     ends = np.array([c.end_frame for c in contacts], dtype=int)
     n = trial.n_frames
+    search_frames = max(1, int(round(search_s * trial.point_rate_hz)))
+    agree_frames = max(1, int(round(agree_s * trial.point_rate_hz)))
     max_transition = int(round(max_transition_s * trial.analog_rate_hz))
 
     def match(side: str, kind: str, k: int, window: tuple[int, int]):
