@@ -317,7 +317,7 @@ def replay_log(
         for chunk in _chunks(reader, wanted):
             job.add_chunk(chunk, chunk.get(bo_topic) if bo_topic else None)
             if progress is not None:
-                progress(min(getattr(reader, "position", reader.file_bytes), reader.file_bytes), reader.file_bytes)
+                progress(min(reader.position, reader.file_bytes), reader.file_bytes)
         job.finish()
         damage = reader.damage
 

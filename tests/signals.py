@@ -6,20 +6,7 @@ import math
 
 import numpy as np
 
-
-def hip_waveform_rad(p: np.ndarray) -> np.ndarray:
-    """A 3-harmonic hip-angle waveform over the cycle phase p (cycles), in radians.
-
-    Mean 5 deg, fundamental 20 deg, harmonics 5 and 2 deg: a typical sagittal hip angle.
-    """
-    w = 2.0 * np.pi * p
-    return np.radians(5.0 + 20.0 * np.cos(w) + 5.0 * np.cos(2.0 * w + 1.0) + 2.0 * np.sin(3.0 * w))
-
-
-def stamps_ns(rate_hz: float, duration_s: float) -> np.ndarray:
-    """Integer-nanosecond sample stamps at ``rate_hz``."""
-    n = int(round(duration_s * rate_hz))
-    return np.round(np.arange(n) * (1e9 / rate_hz)).astype(np.int64)
+from gaitsym.hardware.synthetic import hip_waveform_rad, stamps_ns  # noqa: F401 (re-exported)
 
 
 def cycle_phase(t_s: np.ndarray, stride_s) -> np.ndarray:

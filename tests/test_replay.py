@@ -14,7 +14,7 @@ from gaitsym.logs import topics
 from gaitsym.logs.reader import read_log
 from gaitsym.logs.recorder import Recorder
 from gaitsym.replay import replay_log
-from tests.sessions import record_synthetic
+from gaitsym.hardware.synthetic import record_synthetic_session as record_synthetic
 from tests.signals import stamps_ns, two_legs
 
 

@@ -65,10 +65,13 @@ class ReplayHardware:
         tick_enc_seq: np.ndarray | None = None,
         tick_mode: np.ndarray | None = None,
         report_arrivals: bool = False,
+        commands: dict[int, str] | None = None,
     ) -> None:
-        """``report_arrivals`` (open-loop association only): :meth:`arrived` returns the
-        samples stamped since the previous tick, as a live driver would, so the run can be
-        recorded into a new log (tests and CSV conversion use this)."""
+        """``tick_mode``: the logged mode per tick (its changes are replayed as operator
+        commands). Open-loop association only: ``report_arrivals`` makes :meth:`arrived`
+        return the samples stamped since the previous tick, as a live driver would, so the
+        run can be recorded into a new log; ``commands`` maps tick indices to operator mode
+        commands."""
         n = len(tick_t_ns)
         self.streams = streams
         if tick_imu_seq is None:
@@ -98,6 +101,9 @@ class ReplayHardware:
             self._enc = [None] * len(self._t)
         if tick_mode is None:
             self._cmd = [None] * len(self._t)
+            for i, mode in (commands or {}).items():
+                if 0 <= i < len(self._cmd):
+                    self._cmd[i] = mode
         else:
             modes = np.asarray(tick_mode)[complete]
             change = np.ones(len(modes), bool)

@@ -292,6 +292,8 @@ class LogReader:
         self._chunk_offsets = np.zeros(0, dtype=np.int64)  # from the summary's chunk indexes
         self._read_footer_and_summary()
         self.damage: Damage | None = None
+        self.position = 0
+        """Byte offset the scan has reached (for progress reports)."""
         self.counts: dict[int, int] = {}
         self.first_time: dict[int, int] = {}
         self.last_time: dict[int, int] = {}
@@ -522,6 +524,7 @@ class LogReader:
                 skipped.append(SkippedChunk(offset, info[0], info[1], listed if indexes else None, error))
 
         while pos < end:
+            self.position = pos
             if pos + 9 > end:
                 reasons.append(f"cut inside a record header at byte {pos}")
                 break
