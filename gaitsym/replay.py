@@ -127,6 +127,13 @@ class ReplayResult:
         }
 
 
+def bit_equal(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Element-wise equality of the bit patterns (so NaN equals the same NaN, and 0.0 is
+    not -0.0): what "bit for bit" means for the verdict. Same dtype required."""
+    as_bits = np.dtype(f"u{a.dtype.itemsize}")  # every logged field is 1, 2, 4 or 8 bytes
+    return np.ascontiguousarray(a).view(as_bits) == np.ascontiguousarray(b).view(as_bits)
+
+
 def _json_number(x: float) -> float | None:
     x = float(x)
     return x if math.isfinite(x) else None
@@ -148,15 +155,11 @@ class _Comparator:
         first_bad = None
         for name in COMPARED_FIELDS:
             a = np.asarray(logged[name])
-            b = np.asarray(replayed[name]).astype(a.dtype) if a.dtype.kind != "f" else np.asarray(replayed[name], dtype=a.dtype)
-            if a.dtype.kind == "f":
-                same = a.view(np.uint64 if a.itemsize == 8 else np.uint32) == b.view(np.uint64 if b.itemsize == 8 else np.uint32)
-                with np.errstate(invalid="ignore"):
-                    diff = np.abs(a.astype(np.float64) - b.astype(np.float64))
-                diff = np.where(same, 0.0, np.where(np.isnan(diff), np.inf, diff))
-            else:
-                same = a == b
+            b = np.asarray(replayed[name]).astype(a.dtype)
+            same = bit_equal(a, b)
+            with np.errstate(invalid="ignore"):
                 diff = np.abs(a.astype(np.float64) - b.astype(np.float64))
+            diff = np.where(same, 0.0, np.where(np.isnan(diff), np.inf, diff))  # NaN vs number: inf
             if len(diff):
                 self.max_abs[name] = max(self.max_abs[name], float(diff.max()))
             bad = np.flatnonzero(~same)
