@@ -476,7 +476,9 @@ def _open_loop_from_log(reader, path, cfg, hip_topic, sea_topic, info, notes, ta
         if sea_topic is not None and sea_topic in chunk:
             enc.add(chunk[sea_topic], ENC_COLUMNS)
     if not len(imu.get("stamp_ns")):
-        raise InputError(f"{path}: the hip-angle channel {hip_topic} holds no intact message")
+        damage = f" ({reader.damage.describe()})" if reader.damage is not None else ""
+        raise InputError(f"{path}: the hip-angle channel {hip_topic} holds no intact message{damage}; "
+                         "nothing to replay")
     notes.append("the log holds no controller ticks: open-loop replay, nothing to compare")
     return _open_loop(_streams(imu, enc), cfg, str(path), info, notes, table, reader.damage)
 

@@ -151,3 +151,63 @@ def test_not_mcap_and_missing_file(tmp_path, capsys):
     assert "not an MCAP file" in capsys.readouterr().err
     assert main(["replay", str(tmp_path / "none.mcap")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def short_session(tmp_path_factory):
+    path = tmp_path_factory.mktemp("short") / "short.mcap"
+    record_synthetic(path, 20.0, chunk_duration_ns=2_000_000_000)
+    return path
+
+
+def _summary_start(data: bytes) -> int:
+    import struct
+
+    return struct.unpack_from("<Q", data, len(data) - 8 - 20)[0]  # footer: summary_start
+
+
+@pytest.mark.parametrize("where", ["first_chunk", "quarter", "half", "summary", "footer"])
+def test_cut_anywhere_never_a_traceback_and_intact_ticks_match(short_session, tmp_path, capsys, where):
+    data = short_session.read_bytes()
+    cuts = {"first_chunk": 2000, "quarter": len(data) // 4, "half": len(data) // 2,
+            "summary": _summary_start(data) + 40, "footer": len(data) - 10}
+    p = tmp_path / "cut.mcap"
+    p.write_bytes(data[: cuts[where]])
+    code = main(["replay", str(p), "--json", "--quiet"])
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err
+    if where == "first_chunk":  # inside the schema/channel records: nothing replayable is left
+        assert code == 2 and "no intact message" in captured.err and "recovered" in captured.err
+        return
+    assert code == 3, captured.err
+    out = json.loads(captured.out)
+    assert out["damaged"] is not None
+    # whatever was recovered replays exactly: a cut never produces a silently wrong value
+    assert out["verdict"] in ("match", "diverged")
+    if out["ticks"]:
+        assert out["verdict"] == "match"
+
+
+def test_flipped_bytes_in_a_chunk_are_skipped_and_reported(short_session, tmp_path, capsys):
+    data = bytearray(short_session.read_bytes())
+    i = len(data) // 3
+    data[i:i + 4] = bytes(b ^ 0xFF for b in data[i:i + 4])
+    p = tmp_path / "flip.mcap"
+    p.write_bytes(bytes(data))
+    code = main(["replay", str(p), "--json", "--quiet"])
+    captured = capsys.readouterr()
+    assert code == 3 and "Traceback" not in captured.err
+    out = json.loads(captured.out)
+    assert "CRC" in out["damaged"]["reason"] or "corrupt" in out["damaged"]["reason"]
+    # the ticks after the skipped chunk miss their samples (gap) or run from a state that
+    # missed a chunk: either way it is reported, never silently equal
+    assert out["gap_ticks"] > 0 or out["verdict"] == "diverged" or out["ticks"] < 20 * 250
+
+
+@pytest.mark.parametrize("name", ["truncated.mcap", "crc_corrupt.mcap", "summaryless.mcap", "incomplete.mcap"])
+def test_shared_damaged_files_give_one_line(real_data, capsys, name):
+    code = main(["replay", str(real_data / "mcap" / "damaged" / name), "--quiet"])
+    err = capsys.readouterr().err
+    assert code in (2, 3) and "Traceback" not in err
+    if code == 2:
+        assert err.count("\n") == 1 and "hip-angle" in err
