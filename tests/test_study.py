@@ -1,0 +1,192 @@
+"""gaitsym.study: the folder is validated as a whole (every problem at once, with paths),
+then computed identically with one or several worker processes; the simulated cohort
+end to end with a golden table."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from gaitsym import study as S
+from gaitsym.errors import InputError
+from gaitsym.stats import CONDITIONS, METRICS
+
+SHARED = Path(__file__).resolve().parents[2] / "shared"
+REAL = SHARED / "data" / "real" / "c3d" / "gaitalytics" / "treadmill_events.c3d"
+COHORT = Path(__file__).resolve().parents[1] / "data" / "cohort"
+GOLDEN = Path(__file__).resolve().parent / "golden" / "cohort_metrics.csv"
+
+SUBJECT = """id = "{id}"
+{mass}height_m = 1.7
+impaired_side = "{side}"
+"""
+
+
+def _fake_c3d(path: Path) -> None:
+    """A file with a C3D header's key byte (enough for the structural check)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(b"\x02\x50" + bytes(510))
+
+
+def _subject(root: Path, sid: str, *, mass: float | None = 60.0, side: str = "right",
+             conditions=CONDITIONS, make=_fake_c3d) -> Path:
+    folder = root / sid
+    folder.mkdir(parents=True)
+    (folder / S.SUBJECT_FILE).write_text(SUBJECT.format(
+        id=sid, side=side, mass=f"body_mass_kg = {mass}\n" if mass is not None else ""))
+    for c in conditions:
+        make(folder / S.TRIALS_DIR / c / f"{sid}_{c}_01.c3d")
+    return folder
+
+
+def test_every_problem_reported_at_once(tmp_path):
+    _subject(tmp_path, "A", mass=None)  # missing mass
+    b = _subject(tmp_path, "B", conditions=CONDITIONS[:3])  # missing ASSISTED_OPTIMAL
+    (b / S.TRIALS_DIR / "ASSISTED").mkdir()  # unknown condition folder
+    bad = b / S.TRIALS_DIR / "NORMAL" / "B_NORMAL_02.c3d"
+    bad.write_text("not a c3d file at all\n")  # unreadable as C3D
+    _subject(tmp_path, "C", side="none")
+    (tmp_path / "D" / S.TRIALS_DIR).mkdir(parents=True)  # trials but no subject file
+    with pytest.raises(InputError) as err:
+        S.discover_study(tmp_path)
+    lines = str(err.value).splitlines()
+    text = str(err.value)
+    assert "6 problems" in lines[0] and "nothing was computed" in lines[0]
+    assert len(lines) == 7
+    assert f"{tmp_path / 'A' / 'subject.toml'}: body_mass_kg is missing" in text
+    assert f"{b}: no trial for condition(s) ASSISTED_OPTIMAL" in text
+    assert f"{b / 'trials' / 'ASSISTED'}: unknown condition folder 'ASSISTED'" in text
+    assert f"{bad}: is not a C3D file" in text
+    assert "impaired_side must be left or right" in text
+    assert f"{tmp_path / 'D'}: has trials/ but no subject.toml" in text
+
+
+def test_protocol_json_problems_and_controller_needs_logs(tmp_path):
+    a = _subject(tmp_path, "A")
+    _subject(tmp_path, "B")
+    (a / S.PROTOCOL_FILE).write_text(json.dumps({
+        "trials": [{"file": "trials/NORMAL/A_NORMAL_01.c3d", "condition": "IMPAIRED", "session": 1,
+                    "start_ns": 0},
+                   {"file": "recordings/missing.c3d", "condition": "NORMAL"},
+                   {"file": "trials/IMPAIRED/A_IMPAIRED_01.c3d", "condition": "WALKING"}],
+        "sessions": {"S1": {"log": "sessions/S1.mcap"}}}))
+    with pytest.raises(InputError) as err:
+        S.discover_study(tmp_path)
+    text = str(err.value)
+    assert "says 'IMPAIRED'" in text
+    assert "recordings/missing.c3d: trial listed in protocol.json is missing" in text
+    assert "unknown condition 'WALKING'" in text
+    assert "sessions/S1.mcap: session log listed in protocol.json is missing" in text
+    # B has no protocol.json: with the controller phase every B trial is a problem too
+    (a / S.PROTOCOL_FILE).unlink()
+    with pytest.raises(InputError, match="phase source 'controller' needs"):
+        S.discover_study(tmp_path, phase_source="controller")
+    assert len(S.discover_study(tmp_path).subjects) == 2
+
+
+def test_unknown_phase_source_and_missing_folder(tmp_path):
+    with pytest.raises(InputError, match="--phase-source"):
+        S.discover_study(tmp_path, phase_source="imu")
+    with pytest.raises(InputError, match="study folder not found"):
+        S.discover_study(tmp_path / "nope")
+
+
+def _real_study(root: Path) -> Path:
+    """Two 'subjects' whose four conditions all link to the real treadmill trial (with
+    opposite impaired sides): a study that can be computed without the simulator."""
+    if not REAL.exists():
+        pytest.skip(f"shared data absent: {REAL}")
+
+    def link(path: Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.symlink_to(REAL)
+
+    for sid, side in (("R1", "right"), ("R2", "left")):
+        folder = root / sid
+        folder.mkdir(parents=True)
+        # mass and anthropometrics from the file's PROCESSING parameters (55.3 kg)
+        (folder / S.SUBJECT_FILE).write_text(f'id = "{sid}"\nbody_mass_kg = 55.3\nimpaired_side = "{side}"\n')
+        for c in CONDITIONS:
+            link(folder / S.TRIALS_DIR / c / f"{sid}_{c}.c3d")
+    return root
+
+
+def test_compute_jobs_do_not_change_the_result(tmp_path):
+    study = S.discover_study(_real_study(tmp_path))
+    one = S.compute_study(study, jobs=1)
+    two = S.compute_study(study, jobs=2)
+    pd.testing.assert_frame_equal(one.table, two.table)
+    t = one.table.set_index(["subject", "condition"])
+    assert list(t.index.get_level_values(0).unique()) == ["R1", "R2"]
+    assert list(t.loc["R1"].index) == list(CONDITIONS)
+    # the same walking as both sides: R2's SAP is R1's with the sign flipped; HPI = 1
+    np.testing.assert_allclose(t.loc["R1", "SAP_fle"], -t.loc["R2", "SAP_fle"])
+    np.testing.assert_allclose(t["HPI"], 1.0)
+    v = one.values()
+    assert list(v.columns) == ["subject", "condition", "metric", "value"]
+    assert len(v) == 2 * 4 * len(METRICS)
+
+
+def test_window_of_a_recording(tmp_path):
+    root = _real_study(tmp_path)
+    # R1 NORMAL: the first 6 s of the recording only, given in protocol.json
+    (root / "R1" / S.PROTOCOL_FILE).write_text(json.dumps({"trials": [
+        {"file": "trials/NORMAL/R1_NORMAL.c3d", "condition": "NORMAL", "window_s": [0.0, 6.0]}]}))
+    res = S.compute_study(S.discover_study(root))
+    t = res.table.set_index(["subject", "condition"])
+    assert t.loc[("R1", "NORMAL"), "strides_hlth"] < t.loc[("R1", "IMPAIRED"), "strides_hlth"]
+
+
+# ------------------------------------------------------------------ the simulated cohort
+
+def _cohort():
+    if not (COHORT / "study.toml").exists():
+        pytest.skip(f"data/cohort absent ({COHORT}); create it with gaitsym simulate (docs/study-layout.md)")
+    return COHORT
+
+
+def _cohort_result(phase_source="mocap"):
+    return S.compute_study(S.discover_study(_cohort(), phase_source), phase_source, jobs=2)
+
+
+def test_cohort_end_to_end_plausible():
+    res = _cohort_result()
+    t = res.table
+    assert len(t) == 4 * len(set(t.subject))
+    from gaitsym import stats
+
+    report = stats.analyze(res.values())
+    summary = report.summary.set_index(["condition", "metric"])["mean"]
+    assert summary.index.get_level_values(0).nunique() == 4
+    assert summary.index.get_level_values(1).nunique() == 7
+    assert abs(summary[("NORMAL", "SAP_fle")]) < 3.0
+    assert summary[("IMPAIRED", "SAP_fle")] > summary[("NORMAL", "SAP_fle")] + 2.0
+    assert summary[("NORMAL", "SI_TOA")] > 0.95
+    assert summary[("IMPAIRED", "SI_TOA")] < summary[("NORMAL", "SI_TOA")]
+    assert summary[("NORMAL", "HPI")] == pytest.approx(1.0)
+    assert all(0.3 < summary[(c, "HPI")] < 3.0 for c in CONDITIONS)
+
+
+def test_cohort_golden_table():
+    res = _cohort_result()
+    cols = ["subject", "condition"] + list(METRICS) + ["HPI_human"]
+    got = res.table[cols].round(6)
+    if not GOLDEN.exists():
+        pytest.skip(f"golden file absent: {GOLDEN} (write it with examples/regenerate_golden.py)")
+    want = pd.read_csv(GOLDEN)
+    pd.testing.assert_frame_equal(got.reset_index(drop=True), want, check_dtype=False, atol=1e-6)
+
+
+def test_cohort_controller_phase_source():
+    res = _cohort_result("controller")
+    t = res.table
+    assert np.isfinite(t[list(METRICS)].to_numpy()).all()
+    # SAP and SI_ROM come from the same peaks whichever source labels their phase
+    mocap = _cohort_result().table
+    np.testing.assert_allclose(t["SAP_fle"], mocap["SAP_fle"])
+    assert math.isfinite(float(t["HPI_human"].iloc[0]))
