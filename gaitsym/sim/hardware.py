@@ -11,8 +11,10 @@ streams come from the generator handed in.
 Impaired thigh (output side of the exo, q = theta_imp)::
 
     J theta'' = tau_h + S(theta_m - theta) + tau_rope
-    tau_h     = J theta_d'' + K_h (theta_d - theta) + B_h (theta_d' - theta') + u(phase)
-    tau_rope  = -k r^2 max(0, theta - theta_slack)          (session 2 only)
+    tau_h     = J theta_d'' + K_h (theta_r - theta) + B_h (theta_r' - theta') + u(phase)
+    theta_r   = theta_d + (theta - theta_d)|_placement l(phase)   (l: 1 from terminal swing to heel
+                strike, -> 0 at toe-off, 0 in mid swing)
+    tau_rope  = -k r^2 max(0, theta - theta_slack) (1 - w_stance)   (session 2 only)
 
 Healthy thigh: theta_h = theta_h,d + c w(phase_h) (theta_d - theta)  (step-length coupling).
 """
@@ -39,7 +41,7 @@ START_NS = 1_000_000_000
 """Time of tick 0 (the device clock has run for 1 s)."""
 
 
-STANCE_STIFFNESS_RATIO = 8.0
+STANCE_STIFFNESS_RATIO = 60.0
 """Hip impedance in stance relative to swing: the stance leg is held by the ground contact and
 the body weight, so the rope changes its angle little (docs/simulation.md)."""
 
@@ -98,9 +100,9 @@ class SimHardware:
         self._u = self.adaptation.u.tolist()
         self._coupling = subject.coupling
         self._spring = _fast_spring(spring)
-        self._K = (subject.hip_stiffness_nm_per_rad * (1.0 + (STANCE_STIFFNESS_RATIO - 1.0) * g.stance_w)).tolist()
+        self._K = (subject.hip_stiffness_nm_per_rad * (1.0 + (STANCE_STIFFNESS_RATIO - 1.0) * g.control_w)).tolist()
         self._B = (subject.hip_damping_nms_per_rad
-                   * np.sqrt(1.0 + (STANCE_STIFFNESS_RATIO - 1.0) * g.stance_w)).tolist()
+                   * np.sqrt(1.0 + (STANCE_STIFFNESS_RATIO - 1.0) * g.control_w)).tolist()
         # IMU frames of each control period: stamps in (t_{k-1}, t_k]
         t_tick = START_NS + np.arange(max_ticks + 1, dtype=np.int64) * TICK_NS
         n_imu = int((t_tick[-1] - IMU_OFFSET_NS) // IMU_PERIOD_NS) + 1
@@ -111,6 +113,13 @@ class SimHardware:
         self._imu_stamps = stamps.tolist()
         self._noise = rng.normal(0.0, subject.imu_noise_rad, (n_imu, 2)).tolist()
         self._starts = g.stride_start_tick.tolist()
+        self._swing_w = (1.0 - g.stance_w).tolist()
+        self._landing = g.landing.tolist()
+        self._landing_rate = g.landing_rate.tolist()
+        self._landing_dev = 0.0
+        self._places = g.placement_tick.tolist()
+        self._next_place = 0
+        self._ref: list[float] = [self._imp_d[0]]
         self._th = float(g.imp_d[0])
         self._w = float(g.imp_vel_d[0])
         self._thm = self._th
@@ -160,13 +169,20 @@ class SimHardware:
         if self._next_stride < len(starts) and k >= starts[self._next_stride]:
             a, b = self._stride_from, k
             if b > a:
-                self.adaptation.update(g.bin[a:b], g.imp_d[a:b] - np.array(self._hip_imp[a:b]))
+                # the error against the stride's own reference (the stance part follows the placement)
+                self.adaptation.update(g.bin[a:b], np.array(self._ref[a:b]) - np.array(self._hip_imp[a:b]))
                 self._u = self.adaptation.u.tolist()
             self._stride_from = k
             self._next_stride += 1
+        place = self._places
+        if self._next_place < len(place) and k - 1 >= place[self._next_place]:
+            # terminal swing: the foot is placed where the thigh is now (frozen deviation)
+            self._landing_dev = self._th - self._imp_d[k - 1]
+            self._next_place += 1
         j = k - 1  # desired values held over the period from tick k-1 to tick k
-        th_d = self._imp_d[j]
-        vel_d = self._vel_d[j]
+        dev = self._landing_dev
+        th_d = self._imp_d[j] + dev * self._landing[j]
+        vel_d = self._vel_d[j] + dev * self._landing_rate[j]
         u_tab = self._u
         bi = self._bin[j]
         u = u_tab[bi] + (u_tab[bi + 1] - u_tab[bi]) * self._frac[j]
@@ -174,7 +190,8 @@ class SimHardware:
         K = self._K[j]
         B = self._B[j]
         ff = J * self._acc_d[j]
-        kr = s.rope_stiffness_nm_per_rad if self.rope else 0.0
+        # in stance the rope's pull is reacted through the leg by the ground (closed chain)
+        kr = s.rope_stiffness_nm_per_rad * self._swing_w[j] if self.rope else 0.0
         slack = s.rope_slack_rad
         Jm = p.motor_inertia_kgm2
         bm, fc, wc = p.viscous_nms_per_rad, p.coulomb_nm, p.coulomb_velocity_rad_s
@@ -193,6 +210,7 @@ class SimHardware:
             wm += h * (tau_m - tau_s - bm * wm - fc * math.tanh(wm / wc)) / Jm
             thm += h * wm
         self._th, self._w, self._thm, self._wm = th, w, thm, wm
+        self._ref.append(th_d)
         self._record(k, tau_s, rope, tau_h)
 
     def _record(self, k: int, tau_s: float, rope: float, tau_h: float) -> None:

@@ -28,6 +28,8 @@ KNEE_LANDMARKS = ((0.0, 4.0), (0.14, 16.0), (0.40, 4.0), (0.72, 58.0), (0.97, 2.
 ANKLE_LANDMARKS = ((0.0, 0.0), (0.07, -5.0), (0.45, 10.0), (0.62, -14.0), (0.85, 1.0), (1.0, 0.0))
 N_HARMONICS = 6
 STANCE_END = 0.62
+TERMINAL_SWING = 0.85
+"""Start of the stiff foot-placement control in terminal swing (fully on 5 % later)."""
 """Toe-off at 62 % of the gait cycle (slow walking; Perry & Burnfield 2010)."""
 
 
@@ -102,6 +104,17 @@ class NominalGait:
     amp_hlth: np.ndarray
     stance_w: np.ndarray
     """1 in the impaired leg's stance (0 .. STANCE_END), 0 in swing, smooth 5 % transitions."""
+    control_w: np.ndarray
+    """Weight of the stiff (placement) hip control: from terminal swing (foot placement,
+    TERMINAL_SWING) through stance; 0 in initial and mid swing, where the leg swings freely."""
+    landing: np.ndarray
+    """Weight of the foot-placement deviation (frozen at TERMINAL_SWING) in the reference:
+    1 from TERMINAL_SWING to heel strike, rolling to 0 at toe-off (the body rolls over the
+    foot where it was placed), 0 in initial and mid swing."""
+    landing_rate: np.ndarray
+    """Its time derivative (1/s)."""
+    placement_tick: np.ndarray
+    """Ticks at which the impaired leg reaches TERMINAL_SWING (the deviation is frozen)."""
 
 
 N_BINS = 100
@@ -147,11 +160,19 @@ def nominal_gait(subject: SubjectParams, n_ticks: int, rng: np.random.Generator)
     couple_w = np.where((ph > 0.15) & (ph < 0.75), 0.5 * (1.0 - np.cos(2 * np.pi * (ph - 0.15) / 0.6)), 0.0)
     pi = np.mod(p_i, 1.0)
     stance_w = _window(pi, 0.0, STANCE_END, 0.05)
+    control_w = _window(pi, TERMINAL_SWING - 1.0 + 0.05, STANCE_END, 0.05)
+    pstride = np.mod(phase, 1.0)
+    landing = np.where(pstride < STANCE_END, 0.5 * (1 + np.cos(np.pi * pstride / STANCE_END)),
+                       np.where(pstride >= TERMINAL_SWING, 1.0, 0.0))
+    landing_rate = np.gradient(landing, dt)
+    landing_rate[np.abs(np.diff(landing, prepend=landing[0])) > 0.5] = 0.0  # the step at placement
+    placement = np.flatnonzero(np.diff(np.floor(phase - TERMINAL_SWING)) > 0) + 1
     pb = np.mod(phase, 1.0) * N_BINS
     b = np.floor(pb).astype(np.int64)
     first = np.searchsorted(t, starts[starts > t[0]], side="left")
     return NominalGait(phase, phase - 0.5, imp_d, imp_vel_d, imp_acc_d, hlth_d, couple_w,
-                       b, pb - b, first[first < n_ticks], amp_i, amp_h, stance_w)
+                       b, pb - b, first[first < n_ticks], amp_i, amp_h, stance_w,
+                       control_w, landing, landing_rate, placement)
 
 
 def _window(p: np.ndarray, start: float, end: float, ramp: float) -> np.ndarray:

@@ -1,0 +1,39 @@
+"""``gaitsym simulate --subjects N --seed S --out DIR``: a complete simulated study.
+
+Per subject a folder (docs/study-layout.md): subject.toml, the two session logs recorded
+through the real control loop, C3D motion capture + force plates per condition.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--subjects", type=int, required=True, metavar="N", help="number of simulated subjects")
+    parser.add_argument("--seed", type=int, required=True, metavar="S", help="seed of the study (same seed, same bytes)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="output folder (must be empty unless --force)")
+    parser.add_argument("--force", action="store_true", help="replace a previous study in DIR")
+    parser.add_argument("--trial-cycles", type=int, default=10, metavar="K",
+                        help="gait cycles per C3D trial: the last K of each episode (default 10)")
+    parser.add_argument("--logs", choices=("all", "first", "none"), default="all",
+                        help="session logs to keep: all subjects (default), the first subject's, none")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def run(args: argparse.Namespace) -> int:
+    from gaitsym.sim.study import StudyOptions, simulate_study
+
+    options = StudyOptions(subjects=args.subjects, seed=args.seed, trial_cycles=args.trial_cycles, logs=args.logs)
+
+    def progress(msg: str) -> None:
+        if not args.quiet:
+            print(f"simulating {msg}", file=sys.stderr, flush=True)
+
+    summaries = simulate_study(Path(args.out), options, force=args.force, progress=progress)
+    for s in summaries:
+        print(f"{s['subject']}: HIL optimisation {s['hil_cycles']} gait cycles ({s['stop_reason']})")
+    print(f"wrote {len(summaries)} subject(s) to {args.out}")
+    return 0

@@ -1,0 +1,201 @@
+"""Write a simulated study: one folder per subject in the layout of docs/study-layout.md.
+
+Each subject folder is assembled under ``DIR/.<id>.partial`` and renamed into place when
+every file in it is complete; ``study.toml`` is written last. An interrupted run therefore
+leaves no subject folder and no study.toml that look complete.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import tomli_w
+
+import gaitsym
+from gaitsym.errors import InputError
+from gaitsym.fileio import write_text_atomic
+from gaitsym.sim.mocap import POINT_RATE_HZ, MocapNoise, simulate_capture, write_c3d
+from gaitsym.sim.protocol import CONDITIONS, SessionResult, run_session
+from gaitsym.sim.subject import SubjectParams, draw_subjects
+
+STUDY_FILE = "study.toml"
+TRIAL_MARGIN_S = 0.3
+"""Capture this much before and after the trial's gait cycles (complete strides at both ends)."""
+
+
+@dataclass(frozen=True)
+class StudyOptions:
+    subjects: int
+    seed: int
+    trial_cycles: int = 10
+    """Gait cycles per C3D trial: the last ``trial_cycles`` of each episode of a condition
+    (10 = the controller's evaluation window of an episode)."""
+    logs: str = "all"
+    """Which session logs to keep: "all", "first" (the first subject's only) or "none"."""
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.subjects, int) and 1 <= self.subjects <= 99):
+            raise InputError(f"--subjects {self.subjects}: expected an integer from 1 to 99")
+        if not (isinstance(self.seed, int) and 0 <= self.seed < 2**63):
+            raise InputError(f"--seed {self.seed}: expected an integer >= 0")
+        if not (isinstance(self.trial_cycles, int) and 1 <= self.trial_cycles <= 20):
+            raise InputError(f"--trial-cycles {self.trial_cycles}: expected an integer from 1 to 20 "
+                             "(an episode has 20 gait cycles)")
+        if self.logs not in ("all", "first", "none"):
+            raise InputError(f"--logs {self.logs!r}: expected all, first or none")
+
+
+def check_output_folder(out: Path, force: bool) -> None:
+    """Refuse a non-empty or non-writable output folder (unless ``force``)."""
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: exists and is not a folder; choose another --out")
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise InputError(f"{out}: folder is not empty; choose an empty folder or pass --force to replace "
+                         "the study in it")
+    parent = out if out.is_dir() else out.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"{out}: cannot write there (permission denied); choose another --out")
+
+
+def _clear_previous(out: Path) -> None:
+    """With --force: remove a previous study's files (study.toml first, then its folders)."""
+    study = out / STUDY_FILE
+    if study.exists():
+        study.unlink()
+    for p in sorted(out.iterdir()):
+        if p.is_dir() and (p.name.startswith(".SIM") or (p.name.startswith("SIM") and (p / "subject.toml").exists())):
+            shutil.rmtree(p)
+
+
+def subject_toml(subject: SubjectParams) -> dict[str, object]:
+    """The lab's subject file (the keys gaitsym.biomech.subject.load_subject reads)."""
+    side = {"leg_length_mm": round(subject.leg_length_m * 1000.0, 1),
+            "knee_width_mm": round(subject.knee_width_m * 1000.0, 1),
+            "ankle_width_mm": round(subject.ankle_width_m * 1000.0, 1)}
+    return {"id": subject.subject_id, "body_mass_kg": subject.body_mass_kg, "height_m": subject.height_m,
+            "impaired_side": subject.impaired_side, "marker_diameter_mm": 14.0,
+            "inter_asis_distance_mm": round(subject.asis_width_m * 1000.0, 1),
+            "left": dict(side), "right": dict(side)}
+
+
+def _trial_window(result: SessionResult, episode, cycles: int) -> tuple[int, int]:
+    """(start_ns, n_frames) of the last ``cycles`` gait cycles of ``episode`` (+ margins)."""
+    ts = result.true_state
+    t = ts["t_ns"]
+    phase = ts["phase_imp"]
+    end_tick = min(episode.end_tick, len(t) - 1)
+    p_end = math.floor(phase[end_tick])
+    p_start = p_end - cycles
+    i0 = int(np.searchsorted(phase, p_start))
+    t0 = t[i0] * 1e-9 - TRIAL_MARGIN_S
+    t1 = t[end_tick] * 1e-9 + TRIAL_MARGIN_S
+    t0 = max(t0, t[0] * 1e-9)
+    t1 = min(t1, t[-1] * 1e-9 - 0.01)
+    start_ns = int(round(t0 * POINT_RATE_HZ)) * int(round(1e9 / POINT_RATE_HZ))
+    start_ns = max(start_ns, int(t[0]))
+    n_frames = int((t1 - start_ns * 1e-9) * POINT_RATE_HZ)
+    return start_ns, n_frames
+
+
+def write_subject(subject: SubjectParams, folder: Path, options: StudyOptions, keep_logs: bool,
+                  progress: Callable[[str], None] | None = None) -> dict[str, object]:
+    """Simulate both sessions of ``subject`` and write its complete folder at ``folder``."""
+    tmp = folder.parent / f".{folder.name}.partial"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    (tmp / "sessions").mkdir(parents=True)
+    try:
+        write_text_atomic(tmp / "subject.toml", tomli_w.dumps(subject_toml(subject)))
+        write_text_atomic(tmp / "simulation.toml", tomli_w.dumps(
+            {"generator": f"gaitsym {gaitsym.__version__} simulate", "simulated": True,
+             "parameters": subject.to_dict()}))
+        results = []
+        for session in (1, 2):
+            if progress:
+                progress(f"{subject.subject_id} session {session}")
+            path = tmp / "sessions" / f"S{session}.mcap"
+            results.append(run_session(subject, session, path))
+        rng = np.random.default_rng([subject.seed, subject.index, 3])
+        trials = []
+        for result in results:
+            for ep in result.episodes:
+                if not ep.condition:
+                    continue
+                cond_dir = tmp / "trials" / ep.condition
+                cond_dir.mkdir(parents=True, exist_ok=True)
+                k = sum(1 for tr in trials if tr["condition"] == ep.condition) + 1
+                name = f"{subject.subject_id}_{ep.condition}_{k:02d}.c3d"
+                start_ns, n_frames = _trial_window(result, ep, options.trial_cycles)
+                cap = simulate_capture(subject, result.true_state, start_ns, n_frames)
+                write_c3d(cond_dir / name, subject, cap, rng, MocapNoise(),
+                          description=f"{subject.subject_id} {ep.condition} {ep.protocol_phase} episode {ep.index}")
+                trials.append({"condition": ep.condition, "file": f"trials/{ep.condition}/{name}",
+                               "session": ep.session, "protocol_phase": ep.protocol_phase,
+                               "episode": ep.index, "hil_episode": ep.hil_episode,
+                               "start_ns": start_ns, "n_frames": n_frames})
+        s2 = results[1]
+        hil = [h.to_dict() for h in s2.hil_history]
+        protocol = {
+            "subject": subject.subject_id,
+            "sessions": {f"S{r.session}": {"log": f"sessions/S{r.session}.mcap" if keep_logs else None,
+                                            "ticks": r.ticks} for r in results},
+            "episodes": [e.to_dict() for r in results for e in r.episodes],
+            "trials": trials,
+            "hil": {"stop_reason": s2.stop_reason, "cycles_s2_2_s2_3": s2.hil_cycles,
+                    "optimum_k_theta": hil[-1]["k_theta"] if hil else None,
+                    "optimum_k_varphi": hil[-1]["k_varphi"] if hil else None},
+        }
+        write_text_atomic(tmp / "protocol.json", json.dumps(protocol, indent=1, default=_jsonable) + "\n")
+        if not keep_logs:
+            shutil.rmtree(tmp / "sessions")
+        if folder.exists():
+            shutil.rmtree(folder)
+        os.replace(tmp, folder)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return {"subject": subject.subject_id, "hil_cycles": s2.hil_cycles, "stop_reason": s2.stop_reason}
+
+
+def _jsonable(x):
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.floating,)):
+        return float(x)
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, tuple):
+        return list(x)
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
+
+
+def simulate_study(out: str | Path, options: StudyOptions, force: bool = False,
+                   progress: Callable[[str], None] | None = None) -> list[dict[str, object]]:
+    """Simulate ``options.subjects`` subjects into ``out`` (docs/study-layout.md)."""
+    out = Path(out)
+    check_output_folder(out, force)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        if force:
+            _clear_previous(out)
+    except OSError as exc:
+        raise InputError(f"{out}: cannot prepare the folder ({exc.strerror or exc}); choose another --out") from None
+    summaries = []
+    subjects = draw_subjects(options.subjects, options.seed)
+    for i, subject in enumerate(subjects):
+        keep = options.logs == "all" or (options.logs == "first" and i == 0)
+        summaries.append(write_subject(subject, out / subject.subject_id, options, keep, progress))
+    study = {"generator": f"gaitsym {gaitsym.__version__} simulate", "simulated": True,
+             "seed": options.seed, "trial_cycles": options.trial_cycles, "logs": options.logs,
+             "conditions": list(CONDITIONS), "subjects": [s.subject_id for s in subjects]}
+    write_text_atomic(out / STUDY_FILE, tomli_w.dumps(study))
+    return summaries
