@@ -16,6 +16,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "inspect": ("inspect", "describe an MCAP log: channels, counts, rates, damage, replayability"),
     "stats": ("stats", "Table I, the Kruskal-Wallis/post-hoc statistics and the results figure"),
     "trial": ("trial", "hip angles, gait events, strides and hip moments of one C3D trial"),
+    "simulate": ("simulate", "simulate subjects walking the paper's protocol: session logs + C3D per condition"),
 }
 
 

@@ -40,6 +40,7 @@ from scipy.interpolate import CubicSpline
 from scipy.signal import butter, filtfilt
 
 from gaitsym.biomech import joint_centres as jc
+from gaitsym.biomech.c3d import _plate_rotation
 from gaitsym.biomech.segments import DEMPSTER
 from gaitsym.sim.human import ANKLE, KNEE, STANCE_END
 from gaitsym.sim.subject import SubjectParams
@@ -257,20 +258,11 @@ def plate_corners_m(index: int) -> np.ndarray:
     return np.array([[x1, y0, 0.0], [x0, y0, 0.0], [x0, y1, 0.0], [x1, y1, 0.0]])
 
 
-def plate_rotation(corners: np.ndarray) -> np.ndarray:
-    x = corners[0] - corners[1]
-    y = corners[0] - corners[3]
-    x = x / np.linalg.norm(x)
-    z = np.cross(x, y)
-    z = z / np.linalg.norm(z)
-    return np.column_stack([x, np.cross(z, x), z])
-
-
 def plate_channels(grf: np.ndarray, cop: np.ndarray, index: int) -> np.ndarray:
     """The six TYPE-2 channels (Fx Fy Fz in N, Mx My Mz in N m) of the force the foot's
     ground reaction puts through the plate, in plate axes, about the transducer origin."""
     corners = plate_corners_m(index)
-    rot = plate_rotation(corners)
+    rot = _plate_rotation(corners)  # the reader's own convention: x = c1 - c2, y = c1 - c4
     sensor = corners.mean(axis=0) + rot @ np.array([0.0, 0.0, PLATE_DEPTH_M])
     m_sensor = np.cross(cop - sensor, grf)
     return np.hstack([grf @ rot, m_sensor @ rot])

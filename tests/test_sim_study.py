@@ -1,0 +1,109 @@
+"""gaitsym simulate: the study folder layout, determinism, refusals, interrupted runs."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tomllib
+
+import pytest
+
+from gaitsym.biomech.c3d import read_c3d
+from gaitsym.biomech.subject import load_subject
+from gaitsym.cli.main import main
+from gaitsym.errors import InputError
+from gaitsym.sim import study as study_mod
+from gaitsym.sim.study import StudyOptions, simulate_study
+
+ARGS = ["simulate", "--subjects", "1", "--seed", "5", "--trial-cycles", "3", "--quiet"]
+
+
+def digests(root):
+    out = {}
+    for dirpath, _, files in os.walk(root):
+        for f in files:
+            p = os.path.join(dirpath, f)
+            out[os.path.relpath(p, root)] = hashlib.sha256(open(p, "rb").read()).hexdigest()
+    return out
+
+
+@pytest.fixture(scope="module")
+def study_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("study") / "cohort"
+    assert main(ARGS + ["--out", str(out)]) == 0
+    return out
+
+
+def test_layout_is_the_documented_one(study_dir):
+    study = tomllib.loads((study_dir / "study.toml").read_text())
+    assert study["simulated"] is True and study["subjects"] == ["SIM01"]
+    subj = study_dir / "SIM01"
+    s = load_subject(subj / "subject.toml")
+    assert s.body_mass_kg > 40 and s.left.leg_length_mm > 700 and s.impaired_side in ("left", "right")
+    assert (subj / "sessions" / "S1.mcap").is_file() and (subj / "sessions" / "S2.mcap").is_file()
+    counts = {c: len(list((subj / "trials" / c).glob("*.c3d"))) for c in
+              ("NORMAL", "IMPAIRED", "ASSISTED_PREDEFINED", "ASSISTED_OPTIMAL")}
+    assert counts == {"NORMAL": 5, "IMPAIRED": 5, "ASSISTED_PREDEFINED": 5, "ASSISTED_OPTIMAL": 3}
+    protocol = json.loads((subj / "protocol.json").read_text())
+    assert {t["file"] for t in protocol["trials"]} == {
+        str(p.relative_to(subj)) for p in (subj / "trials").rglob("*.c3d")}
+    trial = read_c3d(subj / protocol["trials"][0]["file"])
+    assert trial.point_rate_hz == 120 and trial.analog_rate_hz == 1200 and len(trial.plates) == 2
+    assert trial.subject["Bodymass"] == pytest.approx(s.body_mass_kg)
+    assert not list(study_dir.glob(".*"))  # no temporary folder left
+
+
+def test_same_arguments_give_byte_identical_files_and_force_replaces(study_dir, capsys):
+    before = digests(study_dir)
+    assert main(ARGS + ["--out", str(study_dir)]) == 2  # not empty
+    assert "not empty" in capsys.readouterr().err
+    assert main(ARGS + ["--out", str(study_dir), "--force"]) == 0
+    assert digests(study_dir) == before
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--subjects", "0", "--seed", "1"], "--subjects 0"),
+    (["--subjects", "2", "--seed", "-3"], "--seed -3"),
+    (["--subjects", "1", "--seed", "1", "--trial-cycles", "25"], "--trial-cycles 25"),
+])
+def test_nonsensical_parameters_are_one_line_errors(tmp_path, capsys, extra, message):
+    assert main(["simulate", "--out", str(tmp_path / "x"), "--quiet"] + extra) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "\n" not in err
+
+
+def test_unknown_option_is_refused(tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", "--subjects", "1", "--seed", "1", "--out", str(tmp_path), "--speed", "2"])
+    assert exc.value.code == 2
+
+
+def test_a_file_as_output_folder_is_refused(tmp_path, capsys):
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert main(["simulate", "--subjects", "1", "--seed", "1", "--out", str(f), "--quiet"]) == 2
+    assert "not a folder" in capsys.readouterr().err
+
+
+def test_an_interrupted_run_leaves_nothing_that_looks_complete(tmp_path, monkeypatch):
+    calls = []
+    real = study_mod.run_session
+
+    def failing(subject, session, path, *a, **k):
+        calls.append(session)
+        if session == 2:
+            raise KeyboardInterrupt
+        return real(subject, session, path, *a, **k)
+
+    monkeypatch.setattr(study_mod, "run_session", failing)
+    out = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        simulate_study(out, StudyOptions(subjects=1, seed=2, trial_cycles=2))
+    assert calls == [1, 2]
+    assert list(out.iterdir()) == []  # no subject folder, no study.toml, no temporary folder
+
+
+def test_options_validate_themselves():
+    with pytest.raises(InputError, match="--logs"):
+        StudyOptions(subjects=1, seed=1, logs="some")
