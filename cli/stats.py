@@ -1,7 +1,8 @@
-"""``gaitsym stats``: Table I, the section IV-E statistics and the results figure.
+"""``gaitsym stats``: Table I, the section IV-E statistics and the results figures.
 
-Argument parsing and printing only; the work is done by :mod:`gaitsym.stats` and
-:mod:`gaitsym.plots` (imported inside :func:`run` so ``gaitsym --help`` stays fast).
+Argument parsing and printing only; the work is done by :mod:`gaitsym.study`,
+:mod:`gaitsym.metrics`, :mod:`gaitsym.stats` and :mod:`gaitsym.plots` (imported inside
+:func:`run` so ``gaitsym --help`` stays fast).
 """
 
 from __future__ import annotations
@@ -10,11 +11,33 @@ import argparse
 import sys
 
 FORMATS = ("markdown", "csv", "latex", "json")
+PHASE_SOURCES = ("mocap", "controller")  # gaitsym.metrics.PHASE_SOURCES (not imported: start-up)
+AVERAGING = ("strides", "rolling")  # gaitsym.metrics.AVERAGING
+
+
+def _episodes(text: str) -> list[int]:
+    try:
+        out = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated HIL episode numbers, found {text!r}") from None
+    if not out:
+        raise argparse.ArgumentTypeError("expected at least one episode number")
+    return out
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, found {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, found {v}")
+    return v
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the options of ``gaitsym stats``."""
-    src = parser.add_argument_group("input (one of)")
+    src = parser.add_argument_group("input (one of)").add_mutually_exclusive_group()
     src.add_argument(
         "--values",
         metavar="FILE.csv",
@@ -25,9 +48,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     src.add_argument(
         "--subjects",
         metavar="DIR",
-        help="study folder (one folder per subject); not available yet: needs the "
-        "biomechanics layer",
+        help="study folder, one folder per subject (docs/study-layout.md): the metrics are "
+        "computed from the C3D trials (and session logs) first",
     )
+    m = parser.add_argument_group("metrics (with --subjects; docs/metrics.md)")
+    m.add_argument("--phase-source", choices=PHASE_SOURCES, default="mocap",
+                   help="gait phase for TAP and SI_TOA: mocap = motion-capture gait events "
+                   "(heel strike = 0, default); controller = the controller's phase from the "
+                   "session log, synchronised by protocol.json's start_ns")
+    m.add_argument("--averaging", choices=AVERAGING, default="strides",
+                   help="per side, the mean over every usable stride of a condition (default) "
+                   "or the mean of the eq. 15-16 running means over --n-s strides")
+    m.add_argument("--n-s", type=_positive_int, default=3, metavar="N",
+                   help="N_s of eqs. 15-16 for --averaging rolling (default 3)")
+    m.add_argument("--no-logs", action="store_true",
+                   help="do not read the session logs (faster; no human-only HPI)")
+    m.add_argument("--jobs", type=_positive_int, default=1, metavar="N",
+                   help="process N subjects in parallel (worker processes; same result)")
+    m.add_argument("--session-subject", metavar="ID",
+                   help="subject whose session-2 log is drawn over its episodes "
+                   "(default: the first subject with one)")
+    m.add_argument("--landscape-episodes", type=_episodes, metavar="E1,E2,...",
+                   help="HIL episodes whose GP/EI landscapes are drawn (default: first GP, "
+                   "middle and last episode of the optimisation)")
+    m.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument(
         "--format",
         choices=FORMATS,
@@ -38,7 +82,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out",
         metavar="DIR",
         help="also write table1.csv, table1.tex, stats.json, stats.md, values.csv and "
-        "table1_bars.png/.pdf into DIR",
+        "table1_bars.png/.pdf into DIR; with --subjects also metrics.csv (every "
+        "per-subject quantity), trials.csv, hip_angles, session_episodes and "
+        "bo_landscapes (.png/.pdf)",
     )
     parser.add_argument(
         "--alpha",
@@ -48,24 +94,83 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _metrics_from_study(args: argparse.Namespace):
+    from gaitsym import study
+    from gaitsym.cli._progress import Progress
+
+    spec = study.discover_study(args.subjects, args.phase_source)
+    bar = Progress("gaitsym stats: subjects", enabled=not args.quiet)
+    try:
+        result = study.compute_study(spec, args.phase_source, averaging=args.averaging, n_s=args.n_s,
+                                     jobs=args.jobs, use_logs=not args.no_logs, progress=bar)
+    finally:
+        bar.close()
+    return spec, result
+
+
+def _study_outputs(args, spec, result) -> list:
+    """metrics.csv, trials.csv and the study figures (hip angles, one session, landscapes)."""
+    from pathlib import Path
+
+    from gaitsym import plots, study
+    from gaitsym.errors import GaitsymError
+    from gaitsym.fileio import write_text_atomic
+
+    out = Path(args.out)
+    written = [write_text_atomic(out / "metrics.csv", result.table.to_csv(index=False, float_format="%.10g")),
+               write_text_atomic(out / "trials.csv", result.trials.to_csv(index=False, float_format="%.10g"))]
+    written += plots.save_figure(plots.hip_angle_figure(result.curves, result.phase_source),
+                                 out / "hip_angles")
+    if args.no_logs:
+        return written
+    chosen = [s for s in spec.subjects if s.log_for(2) is not None]
+    if args.session_subject is not None:
+        chosen = [s for s in spec.subjects if s.id == args.session_subject]
+        if not chosen:
+            from gaitsym.errors import InputError
+
+            raise InputError(f"--session-subject {args.session_subject!r}: no such subject in "
+                             f"{args.subjects} (subjects: {', '.join(s.id for s in spec.subjects)})")
+    if not chosen:
+        sys.stderr.write("gaitsym stats: no session-2 log in the study; session figures skipped\n")
+        return written
+    subj = chosen[0]
+    session = study.load_session(subj, 2, result.trials)
+    write_text_atomic(out / "session_episodes.csv", session.trace.to_csv(index=False, float_format="%.10g"))
+    written.append(out / "session_episodes.csv")
+    written += plots.save_figure(plots.session_figure(session.trace, title=f"{subj.id}, session 2"),
+                                 out / "session_episodes")
+    try:
+        scapes = study.session_landscapes(session, args.landscape_episodes)
+    except GaitsymError as exc:
+        if args.landscape_episodes is not None:
+            raise
+        sys.stderr.write(f"gaitsym stats: {exc}; landscapes skipped\n")
+        return written
+    written += plots.save_figure(
+        plots.landscape_figure(scapes, title=f"{subj.id}, session 2: GP objective and EI over region A"),
+        out / "bo_landscapes")
+    return written
+
+
 def run(args: argparse.Namespace) -> int:
-    """Read the values, run the statistics, print Table I and write ``--out`` files."""
+    """Read or compute the values, run the statistics, print Table I, write ``--out`` files."""
     from gaitsym.errors import InputError
 
-    if args.subjects is not None:
+    if args.values is None and args.subjects is None:
         raise InputError(
-            "--subjects needs the biomechanics layer (C3D -> hip angles, strides, moments), "
-            "which is not available yet; compute the metrics elsewhere and use --values FILE.csv"
-        )
-    if args.values is None:
-        raise InputError(
-            "no input: give --values FILE.csv (columns subject,condition,metric,value); "
-            "--subjects DIR is not available yet"
+            "no input: give --subjects DIR (a study folder, docs/study-layout.md) or "
+            "--values FILE.csv (columns subject,condition,metric,value)"
         )
 
     from gaitsym import stats
 
-    values = stats.read_values_csv(args.values)
+    spec = result = None
+    if args.subjects is not None:
+        spec, result = _metrics_from_study(args)
+        values = stats.validate_values(result.values(), source=f"metrics of {args.subjects}")
+    else:
+        values = stats.read_values_csv(args.values)
     report = stats.analyze(values, alpha=args.alpha)
 
     if args.format == "json":
@@ -88,9 +193,11 @@ def run(args: argparse.Namespace) -> int:
             report.summary, report.posthoc, report.values, alpha=report.alpha
         )
         written += plots.save_figure(fig, Path(args.out) / "table1_bars")
+        if result is not None:
+            written += _study_outputs(args, spec, result)
         sys.stderr.write(
             f"gaitsym stats: wrote {len(written)} files to {args.out}: "
-            + ", ".join(p.name for p in written)
+            + ", ".join(Path(p).name for p in written)
             + "\n"
         )
     return 0

@@ -43,7 +43,7 @@ __all__ = [
     "DETAIL_COLUMNS", "sap", "tap", "si_rom", "si_toa", "hpi", "wrap_phase",
     "circular_mean_phase", "side_average", "controller_phase_frame", "stride_peaks",
     "phase_curves", "condition_metrics", "phase_grid", "mean_cycle", "metrics_table",
-    "spring_torque",
+    "spring_torque", "episode_trace", "TRACE_COLUMNS",
 ]
 
 PHASE_SOURCES: tuple[str, ...] = ("mocap", "controller")
@@ -484,3 +484,80 @@ def metrics_table(details: Mapping[tuple[str, str], Mapping[str, float]]) -> pd.
                                norm.get("tau_hip_human_nm_per_kg", float("nan")))
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+# --------------------------------------------------------------------------------------------
+# A session over its episodes (the paper's Fig. 5a)
+# --------------------------------------------------------------------------------------------
+
+TRACE_COLUMNS: tuple[str, ...] = (
+    "episode", "protocol_phase", "condition", "hil_episode", "start_s", "end_s", "k_theta",
+    "k_varphi", "e_theta_fle_deg", "e_varphi_fle_pct", "e_theta_ex_deg", "e_varphi_ex_pct",
+    "f_mag_nm", "objective", "gait_cycles", "mode",
+)
+"""Columns of :func:`episode_trace` (``mode``: the controller mode of most of its ticks)."""
+
+_FLAG_GAIT_CYCLE = 1 << 4  # gaitsym.control.controller.FLAG_GAIT_CYCLE
+_FLAG_ERRORS_VALID = 1 << 7  # gaitsym.control.controller.FLAG_ERRORS_VALID
+
+
+def episode_trace(ticks: pd.DataFrame, episodes: pd.DataFrame | None = None,
+                  bo: pd.DataFrame | None = None) -> pd.DataFrame:
+    """One row per episode of a session log (:data:`TRACE_COLUMNS`).
+
+    ``ticks``: ControllerTick rows. ``episodes``: the protocol's episodes (columns
+    ``start_tick``, ``end_tick`` = the ticks' ``tick`` numbers, ``protocol_phase``,
+    ``condition``, ``hil_episode``); without it, one episode per HIL episode number of the
+    ticks in mode hil. Per episode: the gains K_theta, K_varphi (median over its ticks); the
+    symmetry errors (eqs. 17-18; phase errors in % of the cycle) and the assistance F_mag
+    (eq. 20) averaged over the gait cycles completed in it with valid errors; the objective
+    the BO trace (``bo``: BoEpisode rows) recorded for its HIL episode.
+    """
+    tick = ticks["tick"].to_numpy(dtype=np.int64)
+    flags = ticks["flags"].to_numpy(dtype=np.int64)
+    t_s = ticks["stamp_ns"].to_numpy(dtype=np.int64) * 1e-9
+    from gaitsym.control.controller import MODES
+
+    modes = ticks["mode"].to_numpy(dtype=np.int64) if "mode" in ticks.columns else None
+    if episodes is None:
+        hil = ticks["mode"].to_numpy() == MODES.index("hil")
+        ep = ticks["episode"].to_numpy()
+        rows = []
+        for k in np.unique(ep[hil]):
+            sel = np.flatnonzero(hil & (ep == k))
+            rows.append({"start_tick": tick[sel[0]], "end_tick": tick[sel[-1]] + 1,
+                         "protocol_phase": "hil", "condition": "", "hil_episode": int(k)})
+        episodes = pd.DataFrame(rows, columns=["start_tick", "end_tick", "protocol_phase",
+                                               "condition", "hil_episode"])
+    objective = {}
+    if bo is not None and len(bo):
+        objective = dict(zip(bo["episode"].astype(int), bo["objective"].astype(float)))
+    out = []
+    for n, e in enumerate(episodes.itertuples(index=False), start=1):
+        i0, i1 = np.searchsorted(tick, [int(e.start_tick), int(e.end_tick)])
+        if i1 <= i0:
+            continue
+        sl = slice(i0, i1)
+        cyc = ((flags[sl] & _FLAG_GAIT_CYCLE) != 0) & ((flags[sl] & _FLAG_ERRORS_VALID) != 0)
+
+        def at_cycles(col: str, scale: float = 1.0) -> float:
+            v = ticks[col].to_numpy(dtype=float)[sl][cyc]
+            v = v[np.isfinite(v)]
+            return float(v.mean() * scale) if v.size else math.nan
+
+        hil_ep = int(e.hil_episode) if e.hil_episode is not None else -1
+        out.append({
+            "episode": n, "protocol_phase": str(e.protocol_phase), "condition": str(e.condition or ""),
+            "hil_episode": hil_ep, "start_s": float(t_s[i0]), "end_s": float(t_s[i1 - 1]),
+            "k_theta": float(np.median(ticks["k_theta"].to_numpy(dtype=float)[sl])),
+            "k_varphi": float(np.median(ticks["k_varphi"].to_numpy(dtype=float)[sl])),
+            "e_theta_fle_deg": at_cycles("e_theta_fle_deg"),
+            "e_varphi_fle_pct": at_cycles("e_varphi_fle", 100.0),
+            "e_theta_ex_deg": at_cycles("e_theta_ex_deg"),
+            "e_varphi_ex_pct": at_cycles("e_varphi_ex", 100.0),
+            "f_mag_nm": at_cycles("f_mag_nm"),
+            "objective": objective.get(hil_ep, math.nan) if hil_ep >= 0 else math.nan,
+            "gait_cycles": int(((flags[sl] & _FLAG_GAIT_CYCLE) != 0).sum()),
+            "mode": MODES[int(np.bincount(modes[sl]).argmax())] if modes is not None else "",
+        })
+    return pd.DataFrame(out, columns=list(TRACE_COLUMNS))

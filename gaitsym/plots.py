@@ -203,3 +203,200 @@ def save_figure(
         for fmt in formats
     ]
 
+
+
+# --------------------------------------------------------------------------------------------
+# Hip-angle trajectories per condition (the paper's Fig. 7)
+# --------------------------------------------------------------------------------------------
+
+ROLE_COLOURS: dict[str, str] = {"healthy": "#0072B2", "impaired": "#D55E00"}
+
+PHASE_AXIS_LABELS: dict[str, str] = {
+    "mocap": "gait cycle (%), 0 = heel strike of that leg",
+    "controller": "controller phase $\\varphi$ (%), 0 = that leg's landmark",
+}
+
+
+def _new_figure(width: float, height: float):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height), dpi=100)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _plain(ax) -> None:
+    ax.spines["top"].set_visible(False)
+    ax.spines["right"].set_visible(False)
+
+
+def subject_mean_cycles(curves: pd.DataFrame) -> pd.DataFrame:
+    """Each subject's mean cycle per condition and role (healthy/impaired) on the phase grid
+    (``curves``: :attr:`gaitsym.study.StudyResult.curves`). Columns subject, condition,
+    role, phase, hip_flexion_deg."""
+    return (curves.groupby(["subject", "condition", "role", "phase"], sort=True)["hip_flexion_deg"]
+            .mean().reset_index())
+
+
+def hip_angle_figure(curves: pd.DataFrame, phase_source: str = "mocap", *,
+                     path_stem: str | os.PathLike[str] | None = None):
+    """Hip flexion over the gait cycle, one panel per condition, healthy vs impaired side.
+
+    Lines are the mean over subjects of each subject's mean cycle; bands ± 1 SD over
+    subjects (ddof = 1; over the cycles when there is a single subject).
+    """
+    fig = _new_figure(16.0, 4.2)
+    axes = fig.subplots(1, len(CONDITIONS), sharey=True)
+    per_subject = subject_mean_cycles(curves)
+    n_subjects = per_subject["subject"].nunique()
+    for ax, cond in zip(axes, CONDITIONS):
+        _plain(ax)
+        ax.set_title(CONDITION_LABELS[cond], fontsize=11)
+        ax.axhline(0.0, color="black", linewidth=0.6)
+        for role in ("healthy", "impaired"):
+            src = per_subject if n_subjects > 1 else curves.groupby(
+                ["trial", "cycle", "condition", "role", "phase"])["hip_flexion_deg"].mean().reset_index()
+            sel = src[(src.condition == cond) & (src.role == role)]
+            if sel.empty:
+                continue
+            g = sel.groupby("phase")["hip_flexion_deg"]
+            mean, sd = g.mean(), g.std(ddof=1).fillna(0.0)
+            x = 100.0 * mean.index.to_numpy()
+            ax.plot(x, mean.to_numpy(), color=ROLE_COLOURS[role], linewidth=1.8, label=f"{role} side")
+            ax.fill_between(x, (mean - sd).to_numpy(), (mean + sd).to_numpy(),
+                            color=ROLE_COLOURS[role], alpha=0.22, linewidth=0)
+        ax.set_xlim(0, 100)
+        ax.set_xticks([0, 25, 50, 75, 100])
+        ax.set_xlabel(PHASE_AXIS_LABELS.get(phase_source, "gait phase (%)"), fontsize=9)
+    axes[0].set_ylabel("hip flexion (deg), flexion +")
+    handles, labels = axes[0].get_legend_handles_labels()
+    spread = f"± SD over {n_subjects} subjects" if n_subjects > 1 else "± SD over cycles"
+    fig.legend(handles, labels, loc="upper center", ncol=2, frameon=False,
+               title=f"mean {spread}", title_fontsize=9, bbox_to_anchor=(0.5, 1.0))
+    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.15, top=0.8, wspace=0.08)
+    if path_stem is not None:
+        save_figure(fig, path_stem)
+    return fig
+
+
+# --------------------------------------------------------------------------------------------
+# A session over its episodes (the paper's Fig. 5a) and the BO landscapes (Fig. 5b)
+# --------------------------------------------------------------------------------------------
+
+PHASE_SHADES: dict[str, str] = {"S2-1": "#F4D9C6", "S2-2": "#D6EAF5", "S2-3": "#C5DDEE", "S2-4": "#E6E6E6",
+                                "S1": "#EEEEEE", "hil": "#D6EAF5"}
+
+
+def session_figure(trace: pd.DataFrame, *, title: str = "",
+                   path_stem: str | os.PathLike[str] | None = None):
+    """Evolution over the episodes of a session: gains, symmetry errors, assistance,
+    participation (``trace``: :func:`gaitsym.metrics.episode_trace`, optionally with
+    ``tau_hip_nm_per_kg``). Sub-sessions are shaded and labelled."""
+    fig = _new_figure(11.0, 9.0)
+    axes = fig.subplots(4, 1, sharex=True)
+    x = trace["episode"].to_numpy()
+
+    def shade(ax, labels: bool) -> None:
+        for phase, grp in trace.groupby("protocol_phase", sort=False):
+            a, b = grp["episode"].min() - 0.5, grp["episode"].max() + 0.5
+            ax.axvspan(a, b, color=PHASE_SHADES.get(str(phase), "#EEEEEE"), alpha=0.6, linewidth=0, zorder=0)
+            ax.axvline(b, color="#999999", linewidth=0.6, zorder=0)
+            if labels:
+                ax.text((a + b) / 2, 1.02, str(phase), transform=ax.get_xaxis_transform(),
+                        ha="center", va="bottom", fontsize=9)
+
+    ax = axes[0]
+    shade(ax, True)
+    # the gains act only when the controller assists (modes fixed / hil)
+    active = (trace["mode"] != "zero-impedance").to_numpy() if "mode" in trace.columns else np.ones(len(x), bool)
+    kt = np.where(active, trace["k_theta"].to_numpy(dtype=float), np.nan)
+    kv = np.where(active, trace["k_varphi"].to_numpy(dtype=float), np.nan)
+    ax.plot(x, kt, "o-", color="#0072B2", markersize=4, label="$K_\\theta$ (N m/deg)")
+    ax.plot(x, kv, "s-", color="#009E73", markersize=4, label="$K_\\varphi$ (-)")
+    ax.set_ylabel("control\nparameters")
+    top = np.nanmax(np.concatenate([kt, kv])) if np.isfinite(np.concatenate([kt, kv])).any() else 1.0
+    ax.set_ylim(0.0, 1.35 * top)
+    ax.legend(loc="upper left", fontsize=8, frameon=False, ncol=2)
+
+    ax = axes[1]
+    shade(ax, False)
+    ax.plot(x, trace["e_theta_fle_deg"], "o-", color="#D55E00", markersize=4,
+            label="$e^\\theta_{fle}$ (deg)")
+    ax.plot(x, trace["e_theta_ex_deg"], "^-", color="#CC79A7", markersize=4,
+            label="$e^\\theta_{ex}$ (deg)")
+    ax.set_ylabel("spatial error\n(deg)")
+    ax2 = ax.twinx()
+    ax2.plot(x, trace["e_varphi_fle_pct"], "o--", color="#E69F00", markersize=3,
+             label="$e^\\varphi_{fle}$ (%)")
+    ax2.set_ylabel("temporal error\n(% cycle)")
+    for a in (ax, ax2):
+        lo, hi = a.get_ylim()
+        a.set_ylim(lo, hi + 0.45 * (hi - lo))
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, loc="upper left", fontsize=8, frameon=False, ncol=3)
+
+    ax = axes[2]
+    shade(ax, False)
+    ax.plot(x, trace["f_mag_nm"], "o-", color="#0072B2", markersize=4, label="$F_{mag}$")
+    ax.set_ylabel("assistance\n$F_{mag}$ (N m)")
+
+    ax = axes[3]
+    shade(ax, False)
+    tau = trace["tau_hip_nm_per_kg"] if "tau_hip_nm_per_kg" in trace.columns else None
+    if tau is not None and np.isfinite(tau.to_numpy(dtype=float)).any():
+        ax.plot(x, tau, "o", color="#000000", markersize=5,
+                label="peak hip flexion moment, impaired side (mocap trials)")
+        ax.legend(loc="upper left", fontsize=8, frameon=False)
+    else:
+        ax.text(0.5, 0.5, "no motion-capture trial with kinetics for these episodes",
+                transform=ax.transAxes, ha="center", va="center", fontsize=9)
+    ax.set_ylabel("participation\n(N m/kg)")
+    ax.set_xlabel("episode of the session (20 gait cycles each)")
+    ax.set_xlim(x.min() - 0.5, x.max() + 0.5)
+    for a in axes:
+        a.spines["top"].set_visible(False)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.subplots_adjust(left=0.1, right=0.9, bottom=0.07, top=0.92, hspace=0.15)
+    if path_stem is not None:
+        save_figure(fig, path_stem)
+    return fig
+
+
+def landscape_figure(landscapes: Sequence[dict], *, title: str = "",
+                     path_stem: str | os.PathLike[str] | None = None):
+    """EI (left) and GP objective mean (right) over region A at chosen episodes
+    (``landscapes``: :func:`gaitsym.study.session_landscapes`); dots = the evaluated gains,
+    star = the next gains the optimiser chose."""
+    n = len(landscapes)
+    fig = _new_figure(12.0, 3.6 * n + 0.6)
+    axes = np.atleast_2d(fig.subplots(n, 2, squeeze=False))
+    for row, item in zip(axes, landscapes):
+        ls = item["landscape"]
+        for ax, field, label, cmap in ((row[0], "ei", "expected improvement", "viridis"),
+                                       (row[1], "mean", "objective $O_{AAN}$ (GP mean)", "magma")):
+            z = getattr(ls, field).T  # [k_varphi, k_theta]
+            cs = ax.contourf(ls.k_theta, ls.k_varphi, z, levels=20, cmap=cmap)
+            bar = fig.colorbar(cs, ax=ax, fraction=0.046, pad=0.03,
+                               format="%.2g" if field == "ei" else "%.2f")
+            bar.set_label(label, fontsize=8)
+            bar.ax.tick_params(labelsize=7)
+            ax.scatter(item["X"][:, 0], item["X"][:, 1], s=22, facecolor="white", edgecolor="black",
+                       linewidth=0.8, zorder=3, label="evaluated", clip_on=False)
+            if item.get("next") is not None:
+                ax.scatter([item["next"][0]], [item["next"][1]], marker="*", s=160, color="#E69F00",
+                           edgecolor="black", linewidth=0.6, zorder=4, label="next", clip_on=False)
+            ax.set_xlabel("$K_\\theta$ (N m/deg)")
+            ax.set_ylabel("$K_\\varphi$ (-)")
+            ax.set_title(f"HIL episode {item['episode']} ({len(item['y'])} observations): "
+                         f"{'EI' if field == 'ei' else 'objective'}", fontsize=9)
+        row[0].legend(loc="lower left", fontsize=7, framealpha=0.8)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.subplots_adjust(left=0.07, right=0.95, bottom=0.06 if n > 1 else 0.14,
+                        top=0.93 if n > 1 else 0.85, hspace=0.5, wspace=0.4)
+    if path_stem is not None:
+        save_figure(fig, path_stem)
+    return fig

@@ -31,7 +31,8 @@ from gaitsym.stats import CONDITIONS, METRICS
 __all__ = [
     "STUDY_FILE", "SUBJECT_FILE", "PROTOCOL_FILE", "TRIALS_DIR", "TRIAL_SUFFIX",
     "TrialSpec", "SessionSpec", "SubjectSpec", "Study", "SubjectResult", "StudyResult",
-    "discover_study", "compute_subject", "compute_study", "values_long",
+    "discover_study", "compute_subject", "compute_study", "values_long", "SessionData",
+    "load_session", "session_landscapes",
 ]
 
 # --------------------------------------------------------------------------------------------
@@ -75,10 +76,15 @@ class TrialSpec:
     """Log time (session clock, ns) of the C3D's first frame: the synchronisation."""
     window_s: tuple[float, float] | None = None
     """Only strides inside [start, end] seconds of C3D time belong to the condition."""
+    protocol_phase: str = ""
+    episode: int | None = None
+    """The protocol episode the trial records (protocol.json ``protocol_phase``, ``episode``)."""
 
 
 @dataclass(frozen=True)
 class SubjectSpec:
+    """One validated subject folder: the subject file, its trials and its session logs."""
+
     folder: Path
     subject: Any  # gaitsym.biomech.subject.Subject
     trials: tuple[TrialSpec, ...]
@@ -97,6 +103,8 @@ class SubjectSpec:
 
 @dataclass(frozen=True)
 class Study:
+    """A validated study folder (subjects in folder-name order)."""
+
     root: Path
     subjects: tuple[SubjectSpec, ...]
 
@@ -285,7 +293,9 @@ def _trial_spec(condition: str, path: Path, rel: str, entry: dict[str, Any] | No
             window = ((w[0] - start_ns) * 1e-9, (w[1] - start_ns) * 1e-9)
         else:
             problems.append(f"{where}: {rel}: window_ns must be [start, end] log times (ns)")
-    return TrialSpec(condition, path, rel, session, start_ns, window)
+    phase = entry.get("protocol_phase") if isinstance(entry.get("protocol_phase"), str) else ""
+    return TrialSpec(condition, path, rel, session, start_ns, window, phase,
+                     _int_or_none(entry.get("episode")))
 
 
 def discover_study(root: str | os.PathLike[str], phase_source: str = "mocap") -> Study:
@@ -328,10 +338,13 @@ def _problem_text(root: Path, problems: Sequence[str]) -> str:
 
 @dataclass(frozen=True)
 class SubjectResult:
+    """What :func:`compute_subject` found for one subject (problems collected, not raised)."""
+
     subject: str
     impaired_side: str
     details: dict[str, dict[str, float]]  # condition -> metrics.condition_metrics(...)
     curves: pd.DataFrame  # phase_curves of every trial + condition column
+    trials: pd.DataFrame  # one row per trial: where it is and its impaired-side tau_hip
     problems: tuple[str, ...] = ()
 
 
@@ -344,6 +357,7 @@ class StudyResult:
     averaging: str
     table: pd.DataFrame
     curves: pd.DataFrame
+    trials: pd.DataFrame
     options: dict[str, Any] = field(default_factory=dict)
 
     def values(self) -> pd.DataFrame:
@@ -395,6 +409,7 @@ def compute_subject(spec: SubjectSpec, phase_source: str = "mocap", averaging: s
                 problems.append(str(exc))
     peaks: dict[str, list[pd.DataFrame]] = {c: [] for c in CONDITIONS}
     curves: dict[str, list[pd.DataFrame]] = {c: [] for c in CONDITIONS}
+    trial_rows: list[dict[str, Any]] = []
     for t in spec.trials:
         label = t.rel if t.window_s is None else f"{t.rel}[{t.window_s[0]:g}-{t.window_s[1]:g} s]"
         try:
@@ -415,11 +430,22 @@ def compute_subject(spec: SubjectSpec, phase_source: str = "mocap", averaging: s
             control = _m.controller_phase_frame(ticks.iloc[i0:i1], t.start_ns,
                                                 _m.spring_torque(spring) if spring is not None else None)
         try:
-            peaks[t.condition].append(_m.stride_peaks(res, phase_source, control, trial_id=label,
-                                                      body_mass_kg=spec.subject.body_mass_kg))
+            pk = _m.stride_peaks(res, phase_source, control, trial_id=label,
+                                 body_mass_kg=spec.subject.body_mass_kg)
+            peaks[t.condition].append(pk)
             curves[t.condition].append(_m.phase_curves(res, phase_source, control, trial_id=label))
         except GaitsymError as exc:
             problems.append(f"{t.path}: {exc}")
+            continue
+        kin = pk[(pk.side == spec.subject.impaired_side) & pk["kinetics_usable"].astype(bool)]
+        trial_rows.append({
+            "subject": spec.id, "trial": label, "condition": t.condition, "session": t.session,
+            "protocol_phase": t.protocol_phase, "episode": t.episode,
+            "tau_hip_nm_per_kg": float(kin["peak_flexion_moment_nm_per_kg"].mean()) if len(kin) else math.nan,
+            "tau_hip_human_nm_per_kg": (float(kin["peak_flexion_moment_human_nm_per_kg"].mean())
+                                        if len(kin) else math.nan),
+            "strides": int(len(pk)), "kinetic_strides_imp": int(len(kin)),
+        })
     details: dict[str, dict[str, float]] = {}
     side = spec.subject.impaired_side
     healthy = "right" if side == "left" else "left"
@@ -451,7 +477,7 @@ def compute_subject(spec: SubjectSpec, phase_source: str = "mocap", averaging: s
         c["role"] = np.where(c["side"] == side, "impaired", "healthy")
         all_curves.append(c)
     cur = pd.concat(all_curves, ignore_index=True) if all_curves else pd.DataFrame()
-    return SubjectResult(spec.id, side, details, cur, tuple(problems))
+    return SubjectResult(spec.id, side, details, cur, pd.DataFrame(trial_rows), tuple(problems))
 
 
 def _window(res: Any, window_s: tuple[float, float]) -> Any:
@@ -507,7 +533,8 @@ def compute_study(study: Study, phase_source: str = "mocap", *, averaging: str =
     table.insert(2, "impaired_side", table["subject"].map({r.subject: r.impaired_side
                                                            for r in results if r is not None}))
     curves = pd.concat([r.curves for r in results if r is not None and len(r.curves)], ignore_index=True)
-    return StudyResult(str(study.root), phase_source, averaging, table, curves,
+    trials = pd.concat([r.trials for r in results if r is not None and len(r.trials)], ignore_index=True)
+    return StudyResult(str(study.root), phase_source, averaging, table, curves, trials,
                        {"n_s": n_s, "use_logs": use_logs, "phase_grid_points": _m.PHASE_GRID_POINTS})
 
 
@@ -517,3 +544,102 @@ def values_long(table: pd.DataFrame) -> pd.DataFrame:
     rows = [(r["subject"], r["condition"], m, float(r[m])) for m in METRICS
             for _, r in table.iterrows()]
     return pd.DataFrame(rows, columns=["subject", "condition", "metric", "value"])
+
+
+# --------------------------------------------------------------------------------------------
+# One session log over its episodes (the paper's Fig. 5)
+# --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SessionData:
+    """A session log's episode trace, BO observations and BO configuration."""
+
+    subject: str
+    session: int
+    log: str
+    trace: pd.DataFrame  # metrics.episode_trace (+ tau_hip per episode where a trial exists)
+    bo: pd.DataFrame  # BoEpisode rows
+    bayesopt: Any  # gaitsym.control.bayesopt.BayesOptConfig of the session's controller
+
+
+def load_session(spec: SubjectSpec, session: int = 2,
+                 trials: pd.DataFrame | None = None) -> SessionData:
+    """Read one session log of ``spec`` into an episode trace.
+
+    Episode boundaries come from protocol.json's ``episodes`` (ticks) when present, else the
+    ticks' HIL episode numbers. ``trials`` (``StudyResult.trials``) adds the participation:
+    the impaired side's mean peak hip flexion moment of the trial that recorded an episode
+    (``tau_hip_nm_per_kg``; NaN for episodes without a trial).
+    """
+    from gaitsym.control.config import from_toml
+    from gaitsym.logs import TOPIC_BO_EPISODE, TOPIC_CONTROLLER_TICK, TOPIC_SESSION_INFO, read_log
+
+    log = spec.log_for(session)
+    if log is None:
+        raise InputError(f"{spec.folder}: no log of session {session} (protocol.json 'sessions' "
+                         f"{SESSION_KEY.format(session=session)})")
+    data = read_log(log, [TOPIC_CONTROLLER_TICK, TOPIC_BO_EPISODE, TOPIC_SESSION_INFO])
+    if TOPIC_CONTROLLER_TICK not in data.topics:
+        raise InputError(f"{log}: no {TOPIC_CONTROLLER_TICK} messages")
+    ticks = data.topics[TOPIC_CONTROLLER_TICK].to_pandas()
+    bo = (data.topics[TOPIC_BO_EPISODE].to_pandas() if TOPIC_BO_EPISODE in data.topics
+          else pd.DataFrame(columns=["episode", "k_theta", "k_varphi", "objective"]))
+    episodes = None
+    proto = _read_protocol(spec.folder, [])
+    if proto and isinstance(proto.get("episodes"), list):
+        eps = [e for e in proto["episodes"] if isinstance(e, dict) and e.get("session") == session]
+        if eps:
+            episodes = pd.DataFrame(eps)
+    trace = _m.episode_trace(ticks, episodes, bo)
+    trace["tau_hip_nm_per_kg"] = math.nan
+    if trials is not None and len(trials) and episodes is not None:
+        mine = trials[(trials.subject == spec.id) & (trials.session == session)]
+        key = {(r.protocol_phase, r.episode): r.tau_hip_nm_per_kg for r in mine.itertuples()}
+        index_in_phase = episodes.get("index", pd.Series(range(1, len(episodes) + 1)))
+        taus = [key.get((p, int(i)), math.nan) for p, i in zip(episodes["protocol_phase"], index_in_phase)]
+        if len(taus) == len(trace):
+            trace["tau_hip_nm_per_kg"] = taus
+    cfg = None
+    if data.session_info and data.session_info.get("controller_config_toml"):
+        cfg = from_toml(data.session_info["controller_config_toml"], f"{log} session_info").bayesopt
+    return SessionData(spec.id, session, str(log), trace, bo, cfg)
+
+
+def session_landscapes(session: SessionData, hil_episodes: Sequence[int] | None = None,
+                       grid_points: int = 41) -> list[dict[str, Any]]:
+    """The GP objective and EI landscapes the optimiser saw at chosen HIL episodes.
+
+    At HIL episode j the GP is fitted to the observations of episodes 0..j (exactly as the
+    controller refits it, :meth:`gaitsym.control.bayesopt.BayesianOptimizer.landscape`);
+    the returned dicts hold ``episode``, ``landscape``, the observations ``X``, ``y`` and the
+    ``next`` gains the log recorded. Default episodes: the first one with a GP (5 initial
+    points), the middle one and the last one of the optimisation.
+    """
+    from gaitsym.control.bayesopt import BayesianOptimizer, BayesOptConfig
+
+    bo = session.bo.sort_values("episode")
+    if "converged" in bo.columns and bo["converged"].astype(bool).any():
+        # the optimisation ends at the first converged episode; later episodes hold the optimum
+        last = int(bo.loc[bo["converged"].astype(bool), "episode"].iloc[0])
+        bo = bo[bo["episode"] <= last]
+    if len(bo) < 2:
+        raise InputError(f"{session.log}: fewer than 2 BO episodes; no landscape to draw")
+    eps = bo["episode"].astype(int).tolist()
+    if hil_episodes is None:
+        first = eps[min(4, len(eps) - 1)]
+        hil_episodes = sorted({first, eps[(eps.index(first) + len(eps) - 1) // 2], eps[-1]})
+    bad = [e for e in hil_episodes if e not in eps or eps.index(e) < 1]
+    if bad:
+        raise InputError(f"{session.log}: no BO landscape at episode(s) {bad}; choose among "
+                         f"{eps[1]}..{eps[-1]}")
+    opt = BayesianOptimizer(session.bayesopt or BayesOptConfig())
+    out = []
+    for e in hil_episodes:
+        upto = bo[bo["episode"] <= e]
+        X = upto[["k_theta", "k_varphi"]].to_numpy(dtype=float)
+        y = upto["objective"].to_numpy(dtype=float)
+        row = upto.iloc[-1]
+        out.append({"episode": int(e), "landscape": opt.landscape(X, y, grid_points), "X": X, "y": y,
+                    "next": (float(row["next_k_theta"]), float(row["next_k_varphi"]))
+                    if "next_k_theta" in upto.columns else None})
+    return out
