@@ -19,7 +19,9 @@ so each float operation rounds exactly as CPython's does. tests/test_compiled.py
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import sys
 import sysconfig
 import tempfile
@@ -53,6 +55,11 @@ EDITABLE_COMMANDS = {"editable_wheel", "develop"}
 BINARY_COMMANDS = {"bdist_wheel", "build", "build_ext", "install", "bdist", "bdist_egg"}
 
 
+def _short(exc: BaseException, limit: int = 300) -> str:
+    text = f"{type(exc).__name__}: {exc}".strip().replace("\n", " ")
+    return text if len(text) <= limit else text[:limit] + " ..."
+
+
 def _warn(message: str) -> None:
     print(f"WARNING (gaitsym build): {message}", file=sys.stderr)
 
@@ -71,7 +78,7 @@ def _compiler_works() -> str | None:
                 f.write("#include <Python.h>\nint gaitsym_probe(void) { return 0; }\n")
             compiler.compile([src], output_dir=tmp, include_dirs=[sysconfig.get_paths()["include"]])
     except Exception as exc:  # CompileError, missing executable, missing headers
-        return f"{type(exc).__name__}: {exc}".strip()
+        return _short(exc)
     return None
 
 
@@ -115,11 +122,12 @@ def compiled_extensions(argv: list[str]) -> list:
         _warn(f"no working C compiler with the Python headers ({reason}); installing the "
               "pure-Python controller (same results, ~3x slower per tick)")
         return []
-    cache = tempfile.mkdtemp(prefix="gaitsym-mypy-cache-")
+    cache = tempfile.mkdtemp(prefix="gaitsym-mypy-cache-")  # keeps .mypy_cache out of the tree
+    atexit.register(shutil.rmtree, cache, ignore_errors=True)
     try:
         extensions = mypycify([*MYPY_OPTIONS, f"--cache-dir={cache}", *COMPILED], opt_level="3")
     except (Exception, SystemExit) as exc:
-        _warn(f"mypyc could not compile the controller ({type(exc).__name__}: {exc}); "
+        _warn(f"mypyc could not compile the controller ({_short(exc)}); "
               "installing the pure-Python controller (same results, ~3x slower per tick)")
         return []
     from setuptools._distutils import ccompiler
@@ -141,7 +149,7 @@ class BuildExtOrFallBack(build_ext):
         try:
             super().build_extensions()
         except Exception as exc:
-            _warn(f"compiling the controller failed ({type(exc).__name__}: {exc}); "
+            _warn(f"compiling the controller failed ({_short(exc)}); "
                   "installing the pure-Python controller (same results, ~3x slower per tick)")
             for path in self.get_outputs():
                 if os.path.exists(path):

@@ -20,10 +20,10 @@ install if it is compiled, from ``--compiled-dir``, or else built once into a te
 directory with ``pip install --no-deps --target`` (about a minute).
 
 Cold start (there is no JIT: the first tick is as fast as the last): the time to import
-``gaitsym.control.controller`` in a fresh process (median of 5; numpy/scipy, imported by the
-Bayesian optimiser, dominate it), the part of it spent in gaitsym's own modules
-(``-X importtime`` self times, including the mypyc runtime library), and the cost per tick
-of the first 1000 ticks of a new controller.
+``gaitsym.control.controller`` and ``gaitsym.hardware.base`` in a fresh process (median of 5;
+numpy/scipy, imported by the Bayesian optimiser, dominate it), the part of it spent in the
+modules setup.py compiles (``-X importtime`` self times, plus the mypyc library of the
+compiled build), and the cost per tick of the first 1000 ticks of a new controller.
 """
 
 from __future__ import annotations
@@ -40,6 +40,9 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 RATE_HZ = 250.0
+COMPILED_MODULES = {f"gaitsym.control.{m}" for m in ("_validate", "oscillator", "sync", "asymmetry", "assist",
+                                                     "sea", "controller")} | {"gaitsym.hardware.base"}
+"""What setup.py compiles; their own import time is the compiled path's cold start."""
 
 
 # ---------------------------------------------------------------- worker (one implementation)
@@ -86,10 +89,11 @@ def _time_loop(data: tuple) -> tuple[float, float, int]:
     from gaitsym.hardware.base import EncoderSample, ImuSample, run
 
     t_ns, left, right, theta = data
-    imu = [ImuSample(i, t, a, b) for i, (t, a, b) in enumerate(zip(t_ns, left, right))]
-    enc = [EncoderSample(i, t, th, 0.0) for i, (t, th) in enumerate(zip(t_ns, theta))]
 
     class MemoryHardware:
+        """Samples made per tick from plain lists, as a driver would (no 300,000 tracked
+        tuples held for the whole run: they would make the garbage collector the cost)."""
+
         def __init__(self) -> None:
             self.i = -1
             self.last_tau = 0.0
@@ -99,7 +103,9 @@ def _time_loop(data: tuple) -> tuple[float, float, int]:
             return t_ns[self.i] if self.i < len(t_ns) else None
 
         def read_sensors(self) -> tuple[ImuSample, EncoderSample]:
-            return imu[self.i], enc[self.i]
+            i = self.i
+            t = t_ns[i]
+            return ImuSample(i, t, left[i], right[i]), EncoderSample(i, t, theta[i], 0.0)
 
         def arrived(self) -> tuple[tuple, tuple]:
             return (), ()
@@ -174,7 +180,7 @@ def _run_worker(pythonpath: str, args: argparse.Namespace, cwd: str) -> dict:
 def _cold_start(pythonpath: str, cwd: str, runs: int = 5) -> tuple[float, float]:
     """Median (import ms, gaitsym's own import ms) of ``import gaitsym.control.controller``."""
     totals, own = [], []
-    code = ("import time; t = time.perf_counter(); import gaitsym.control.controller; "
+    code = ("import time; t = time.perf_counter(); import gaitsym.control.controller, gaitsym.hardware.base; "
             "print(time.perf_counter() - t)")
     for _ in range(runs):
         proc = subprocess.run([sys.executable, "-P", "-X", "importtime", "-c", code],
@@ -183,7 +189,7 @@ def _cold_start(pythonpath: str, cwd: str, runs: int = 5) -> tuple[float, float]
         self_us = 0
         for line in proc.stderr.splitlines():
             parts = line.split("|")
-            if len(parts) == 3 and ("gaitsym" in parts[2] or "__mypyc" in parts[2]):
+            if len(parts) == 3 and (parts[2].strip() in COMPILED_MODULES or "__mypyc" in parts[2]):
                 self_us += int(parts[0].split(":")[1])
         own.append(self_us / 1e3)
     return statistics.median(totals), statistics.median(own)
@@ -215,10 +221,10 @@ def main() -> None:
     print(f"AAN controller tick: {args.minutes:g} simulated minutes = {n} ticks at 250 Hz, "
           f"median of {args.repeats} runs, load average {load:.1f}")
     print(f"compiled modules: {origin} ({res['compiled']['module']})")
-    print(f"{'':34s}{'pure CPython':>14s}{'mypyc':>10s}{'ratio':>8s}")
+    print(f"{'':42s}{'pure CPython':>14s}{'mypyc':>12s}{'ratio':>8s}")
 
     def row(label: str, p: float, c: float, unit: str = "us") -> None:
-        print(f"{label:34s}{p:11.2f} {unit}{c:7.2f} {unit}{p / c:7.1f}x")
+        print(f"{label:42s}{p:11.2f} {unit}{c:9.2f} {unit}{p / c:7.1f}x")
 
     for key, label in (("fixed", "tick, mode fixed"), ("hil", "tick, mode hil (BO amortised)"),
                        ("loop", "tick, hil via hardware.base.run")):
@@ -227,13 +233,13 @@ def main() -> None:
             c = statistics.median(res["compiled"][key][f"{clock}_us"])
             row(f"{label} [{clock}]", p, c)
     eps = res["pure"]["hil"]["episodes"], res["compiled"]["hil"]["episodes"]
-    print(f"{'HIL episodes in the run (pure, mypyc)':34s}{eps[0]:14d}{eps[1]:10d}")
+    print(f"{'HIL episodes in the run':42s}{eps[0]:14d}{eps[1]:12d}")
     row("first 1000 ticks of a new controller", res["pure"]["first_1000_us"], res["compiled"]["first_1000_us"])
-    row("cold start: import controller", cold["pure"][0], cold["compiled"][0], "ms")
-    row("  of which gaitsym's own modules", cold["pure"][1], cold["compiled"][1], "ms")
+    row("cold start: import (fresh process)", cold["pure"][0], cold["compiled"][0], "ms")
+    row("  of which the compiled modules", cold["pure"][1], cold["compiled"][1], "ms")
     for impl in ("pure", "compiled"):
         s = statistics.median(res[impl]["hil"]["wall_us"]) * 150_000 / 1e6
-        print(f"10-minute session (150,000 ticks, hil), {impl}: {s:.2f} s of controller time")
+        print(f"10-minute session (150,000 ticks, hil), {impl}: {s:.2f} s in AANController.step")
 
 
 if __name__ == "__main__":
