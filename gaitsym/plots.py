@@ -348,6 +348,9 @@ def session_figure(trace: pd.DataFrame, *, title: str = "",
     if tau is not None and np.isfinite(tau.to_numpy(dtype=float)).any():
         ax.plot(x, tau, "o", color="#000000", markersize=5,
                 label="peak hip flexion moment, impaired side (mocap trials)")
+        lo, hi = np.nanmin(tau.to_numpy(dtype=float)), np.nanmax(tau.to_numpy(dtype=float))
+        pad = max(hi - lo, 0.05 * max(abs(hi), 1e-3))
+        ax.set_ylim(lo - 0.15 * pad, hi + 0.6 * pad)
         ax.legend(loc="upper left", fontsize=8, frameon=False)
     else:
         ax.text(0.5, 0.5, "no motion-capture trial with kinetics for these episodes",
@@ -397,6 +400,65 @@ def landscape_figure(landscapes: Sequence[dict], *, title: str = "",
         fig.suptitle(title, fontsize=11)
     fig.subplots_adjust(left=0.07, right=0.95, bottom=0.06 if n > 1 else 0.14,
                         top=0.93 if n > 1 else 0.85, hspace=0.5, wspace=0.4)
+    if path_stem is not None:
+        save_figure(fig, path_stem)
+    return fig
+
+
+# --------------------------------------------------------------------------------------------
+# A replayed session: phase, torque and the BO trace
+# --------------------------------------------------------------------------------------------
+
+def replay_figure(ticks: pd.DataFrame, episodes: pd.DataFrame, *, window_s: tuple[float, float] | None = None,
+                  title: str = "", path_stem: str | os.PathLike[str] | None = None):
+    """Three panels from a replayed log: the corrected phases varphi (eq. 14) of both legs
+    and the torques tau_d (eq. 24) and tau_m (eq. 26) over ``window_s`` (default: the last
+    10 s), and the BO trace per episode (objective O_AAN with the evaluated K_theta,
+    K_varphi). ``ticks``: the replay table (``time_s`` and the TickOutput fields);
+    ``episodes``: one row per episode (``index``, ``k_theta``, ``k_varphi``, ``objective``,
+    ``phase``)."""
+    fig = _new_figure(11.0, 8.5)
+    axes = fig.subplots(3, 1)
+    t = ticks["time_s"].to_numpy(dtype=float)
+    if window_s is None:
+        window_s = (max(t[0], t[-1] - 10.0), t[-1])
+    sel = (t >= window_s[0]) & (t <= window_s[1])
+    ax = axes[0]
+    _plain(ax)
+    for side, colour in (("left", "#0072B2"), ("right", "#D55E00")):
+        ax.plot(t[sel], 100.0 * ticks[f"varphi_{side}"].to_numpy()[sel], color=colour, linewidth=1.2,
+                label=f"$\\varphi$ {side}")
+    ax.set_ylabel("corrected phase $\\varphi$ (%)")
+    ax.set_ylim(0, 100)
+    ax.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=8, ncol=2, frameon=False)
+    ax = axes[1]
+    _plain(ax)
+    ax.plot(t[sel], ticks["tau_d_nm"].to_numpy()[sel], color="#009E73", linewidth=1.4, label="$\\tau_d$ (desired)")
+    ax.plot(t[sel], ticks["tau_m_nm"].to_numpy()[sel], color="#000000", linewidth=0.9, alpha=0.8,
+            label="$\\tau_m$ (motor command)")
+    ax.set_ylabel("torque (N m)")
+    ax.set_xlabel("time since the first tick (s)")
+    ax.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=8, ncol=2, frameon=False)
+    ax = axes[2]
+    _plain(ax)
+    if len(episodes):
+        e = episodes["index"].to_numpy()
+        ax.plot(e, episodes["objective"], "o-", color="#000000", markersize=4, label="objective $O_{AAN}$")
+        ax.set_ylabel("objective $O_{AAN}$")
+        ax2 = ax.twinx()
+        ax2.plot(e, episodes["k_theta"], "s--", color="#0072B2", markersize=3, label="$K_\\theta$ (N m/deg)")
+        ax2.plot(e, episodes["k_varphi"], "^--", color="#009E73", markersize=3, label="$K_\\varphi$ (-)")
+        ax2.set_ylabel("evaluated gains")
+        h1, l1 = ax.get_legend_handles_labels()
+        h2, l2 = ax2.get_legend_handles_labels()
+        ax.legend(h1 + h2, l1 + l2, loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=8, ncol=3,
+                  frameon=False)
+    else:
+        ax.text(0.5, 0.5, "no finished episode in this log", transform=ax.transAxes, ha="center")
+    ax.set_xlabel("HIL episode")
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.subplots_adjust(left=0.09, right=0.91, bottom=0.07, top=0.93, hspace=0.38)
     if path_stem is not None:
         save_figure(fig, path_stem)
     return fig
