@@ -10,7 +10,9 @@ modules have the same names), and compares every output of every tick bit for bi
 - 3 minutes in mode ``fixed`` with the right leg impaired, the literal motor-velocity
   feedback, an IMU slower than the control loop (repeated samples), stamp jitter, NaN
   dropouts of both sensors, a sensor gap longer than the oscillator's ``max_dt_s`` and
-  a stale-sample stretch, so the rarer branches run too.
+  a stale-sample stretch, so the rarer branches run too;
+- the float modulo (phase wraps), min/max clamps and math functions of the stages on special
+  values: signed zeros, tiny negatives, subnormals, huge values, inf and NaN.
 
 Where the compiled build comes from: ``$GAITSYM_COMPILED_DIR`` if set (a directory made by
 ``pip install --no-deps --target DIR .``), else the current install if it is compiled, else it
@@ -22,6 +24,7 @@ falls back to pure Python. The pure side always runs from the repository's sourc
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import re
 import shutil
@@ -84,6 +87,12 @@ def inputs_file(tmp_path_factory) -> Path:
         arrays[f"{name}/overrides"] = np.array(overrides)
         for i, col in enumerate(columns):
             arrays[f"{name}/arg{i}"] = np.asarray(col)
+    rng = np.random.default_rng(3)
+    special = [0.0, -0.0, 1e-300, -1e-300, -1e-17, 5e-324, -5e-324, 0.5, -0.5, 1.0, -1.0,
+               0.9999999999999999, -0.9999999999999999, 2.5, -2.5, 0.58, 0.73, 1e16, -1e16,
+               1e308, -1e308, np.inf, -np.inf, np.nan]
+    wide = rng.choice([-1.0, 1.0], 400) * 10.0 ** rng.uniform(-20, 20, 400)
+    arrays["edge/x"] = np.concatenate([special, wide, rng.uniform(-3, 3, 600)])
     np.savez(path, **arrays)
     return path
 
@@ -106,8 +115,55 @@ def _worker(in_path: str, out_path: str) -> None:
             for field, col in zip(TickOutput._fields, zip(*rows)):
                 arrays[f"{name}/{field}"] = np.array(col)
             arrays[f"{name}/episodes"] = np.array([ctl.hil.episode])
+        arrays.update(_edge_cases(f["edge/x"].tolist()))
     arrays["module"] = np.array([controller_module.__file__])
     np.savez(out_path, **arrays)
+
+
+def _edge_cases(xs: list[float]) -> dict[str, np.ndarray]:
+    """Float modulo, min/max clamps and math functions of the compiled stages on special
+    values (signed zeros, tiny negatives, subnormals, huge values, inf, NaN)."""
+    from gaitsym.control.assist import AssistConfig, AssistiveTorque, torque_curve
+    from gaitsym.control.oscillator import AdaptiveOscillator
+    from gaitsym.control.sea import SeaConfig, SeaTorqueLoop, SpringCurve
+    from gaitsym.control.sync import PhaseSync, unit_phase, wrap_half
+
+    def safe(fn, *args):
+        try:
+            return float(fn(*args))
+        except (ValueError, OverflowError, ZeroDivisionError) as exc:  # the same error in both
+            return {"ValueError": -1.0e300, "OverflowError": -2.0e300}.get(type(exc).__name__, -3.0e300)
+
+    cfg = SeaConfig()
+    spring = SpringCurve(cfg.spring_alpha_rad, cfg.spring_torque_nm)
+    out = {
+        "edge/wrap_half": [safe(wrap_half, x) for x in xs],
+        "edge/unit_phase": [safe(unit_phase, x) for x in xs],
+        "edge/torque_curve": [safe(torque_curve, x, 0.58, 0.15, 8.0) for x in xs],
+        "edge/spring_torque": [safe(spring.torque_nm, x) for x in xs],
+        "edge/spring_deflection": [safe(spring.deflection_rad, x) for x in xs],
+    }
+    assist = AssistiveTorque(AssistConfig())
+    at, osc, sea = [], [], []
+    loop = SeaTorqueLoop(cfg)
+    ao = AdaptiveOscillator()
+    ps = PhaseSync(0.0, 0.5)
+    for i, x in enumerate(xs):
+        finite = math.isfinite(x)
+        assist.update_cycle(x, x * 1e-3, 1.25, 0.75)  # eq. 20/23 clamps, NaN skipped
+        at += [assist.f_mag_nm, assist.varphi_start, safe(assist.torque, x)]
+        # the oscillator clamps omega with min/max; inf/NaN samples go through it
+        osc += [safe(ao.step, 4_000_000 * (i + 1), x), ao.omega, ao.rho, ao.theta_rec]
+        if not (math.isfinite(ao.omega) and math.isfinite(ao.rho)):
+            ao.reset()
+        ps.on_event(1 if i % 2 else -1, unit_phase(x) if finite else 0.25, 4_000_000 * i)
+        osc += [safe(ps.step, 4_000_000 * i + 1_000_000 * (i % 7), 0.004, unit_phase(0.37 * x) if finite else 0.0,
+                     min(abs(x), 1e3) if finite else 5.0), ps.delta]
+        dt = (0.004, 0.002, 0.0, 0.1)[i % 4]
+        sea += [safe(loop.step, max(min(x, 1e6), -1e6) if finite else 0.0, 1e-3 * (i % 13), 0.0, dt),
+                loop.i_pos, loop.i_vel, loop.velocity]
+    out.update({"edge/assist": at, "edge/oscillator_sync": osc, "edge/sea": sea})
+    return {k: np.array(v, dtype=np.float64) for k, v in out.items()}
 
 
 # ------------------------------------------------------------------ test side
@@ -218,7 +274,7 @@ def test_compiled_outputs_are_bit_identical_to_pure_python(compiled_dir, inputs_
     assert str(pure["module"][0]).endswith("controller.py"), pure["module"]
     assert not str(compiled["module"][0]).endswith(".py"), f"not compiled: {compiled['module'][0]}"
     assert set(pure) == set(compiled)
-    for name in RUNS:
+    for name in (*RUNS, "edge"):
         for key in sorted(k for k in pure if k.startswith(name + "/")):
             a, b = pure[key], compiled[key]
             assert a.dtype == b.dtype, f"{key}: dtype {a.dtype} (pure) vs {b.dtype} (compiled)"
