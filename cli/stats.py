@@ -99,17 +99,26 @@ def _metrics_from_study(args: argparse.Namespace):
     from gaitsym.cli._progress import Progress
 
     spec = study.discover_study(args.subjects, args.phase_source)
+    session_subject = None
+    if args.out is not None and not args.no_logs:  # the session figures need one session-2 log
+        if args.session_subject is not None:
+            session_subject = args.session_subject
+        else:
+            logged = [s.id for s in spec.subjects if s.log_for(2) is not None]
+            session_subject = logged[0] if logged else None
     bar = Progress("gaitsym stats: subjects", enabled=not args.quiet)
     try:
         result = study.compute_study(spec, args.phase_source, averaging=args.averaging, n_s=args.n_s,
-                                     jobs=args.jobs, use_logs=not args.no_logs, progress=bar)
+                                     jobs=args.jobs, use_logs=not args.no_logs,
+                                     session_subject=session_subject, progress=bar)
     finally:
         bar.close()
     return spec, result
 
 
-def _study_outputs(args, spec, result) -> list:
-    """metrics.csv, trials.csv and the study figures (hip angles, one session, landscapes)."""
+def _study_outputs(args, result) -> list:
+    """Write metrics.csv, trials.csv (and session_episodes.csv); return those paths followed
+    by the specs of the study figures (hip angles, one session, landscapes) to render."""
     from pathlib import Path
 
     from gaitsym import plots, study
@@ -119,38 +128,25 @@ def _study_outputs(args, spec, result) -> list:
     out = Path(args.out)
     written = [write_text_atomic(out / "metrics.csv", result.table.to_csv(index=False, float_format="%.10g")),
                write_text_atomic(out / "trials.csv", result.trials.to_csv(index=False, float_format="%.10g"))]
-    written += plots.save_figure(plots.hip_angle_figure(result.curves, result.phase_source),
-                                 out / "hip_angles")
-    if args.no_logs:
-        return written
-    chosen = [s for s in spec.subjects if s.log_for(2) is not None]
-    if args.session_subject is not None:
-        chosen = [s for s in spec.subjects if s.id == args.session_subject]
-        if not chosen:
-            from gaitsym.errors import InputError
-
-            raise InputError(f"--session-subject {args.session_subject!r}: no such subject in "
-                             f"{args.subjects} (subjects: {', '.join(s.id for s in spec.subjects)})")
-    if not chosen:
+    figures = [(out / "hip_angles", "hip_angle_figure", (result.curves, result.phase_source), {})]
+    session = result.session
+    if session is None and not args.no_logs:
         sys.stderr.write("gaitsym stats: no session-2 log in the study; session figures skipped\n")
-        return written
-    subj = chosen[0]
-    session = study.load_session(subj, 2, result.trials)
-    write_text_atomic(out / "session_episodes.csv", session.trace.to_csv(index=False, float_format="%.10g"))
-    written.append(out / "session_episodes.csv")
-    written += plots.save_figure(plots.session_figure(session.trace, title=f"{subj.id}, session 2"),
-                                 out / "session_episodes")
-    try:
-        scapes = study.session_landscapes(session, args.landscape_episodes)
-    except GaitsymError as exc:
-        if args.landscape_episodes is not None:
-            raise
-        sys.stderr.write(f"gaitsym stats: {exc}; landscapes skipped\n")
-        return written
-    written += plots.save_figure(
-        plots.landscape_figure(scapes, title=f"{subj.id}, session 2: GP objective and EI over region A"),
-        out / "bo_landscapes")
-    return written
+    if session is not None:
+        subj = session.subject
+        written.append(write_text_atomic(out / "session_episodes.csv",
+                                         session.trace.to_csv(index=False, float_format="%.10g")))
+        figures.append((out / "session_episodes", "session_figure", (session.trace,),
+                        {"title": f"{subj}, session 2"}))
+        try:
+            scapes = study.session_landscapes(session, args.landscape_episodes)
+            figures.append((out / "bo_landscapes", "landscape_figure", (scapes,),
+                            {"title": f"{subj}, session 2: GP objective and EI over region A"}))
+        except GaitsymError as exc:
+            if args.landscape_episodes is not None:
+                raise
+            sys.stderr.write(f"gaitsym stats: {exc}; landscapes skipped\n")
+    return written + figures
 
 
 def run(args: argparse.Namespace) -> int:
@@ -189,12 +185,13 @@ def run(args: argparse.Namespace) -> int:
         from gaitsym import plots
 
         written = stats.write_report(report, args.out)
-        fig = plots.table1_bar_figure(
-            report.summary, report.posthoc, report.values, alpha=report.alpha
-        )
-        written += plots.save_figure(fig, Path(args.out) / "table1_bars")
+        figures = [(Path(args.out) / "table1_bars", "table1_bar_figure",
+                    (report.summary, report.posthoc, report.values), {"alpha": report.alpha})]
         if result is not None:
-            written += _study_outputs(args, spec, result)
+            extra = _study_outputs(args, result)
+            written += [p for p in extra if not isinstance(p, tuple)]
+            figures += [p for p in extra if isinstance(p, tuple)]
+        written += plots.save_figures(figures, jobs=getattr(args, "jobs", 1))
         sys.stderr.write(
             f"gaitsym stats: wrote {len(written)} files to {args.out}: "
             + ", ".join(Path(p).name for p in written)

@@ -399,9 +399,11 @@ def phase_curves(trial: Any, phase_source: str = "mocap", control: pd.DataFrame 
                     x, y = uu[sel], th[sel]
                     x, first = np.unique(x, return_index=True)
                     cycles.append(np.interp(k + g, x, y[first]))
-        for k, y in enumerate(cycles):
-            parts.append(pd.DataFrame({"trial": trial_id, "side": side, "cycle": k,
-                                       "phase": g, "hip_flexion_deg": y}))
+        if cycles:
+            k = len(cycles)
+            parts.append(pd.DataFrame({"trial": trial_id, "side": side,
+                                       "cycle": np.repeat(np.arange(k), points),
+                                       "phase": np.tile(g, k), "hip_flexion_deg": np.concatenate(cycles)}))
     if not parts:
         return pd.DataFrame({c: [] for c in CURVE_COLUMNS})
     return pd.concat(parts, ignore_index=True)[list(CURVE_COLUMNS)]

@@ -226,6 +226,13 @@ def _new_figure(width: float, height: float):
     return fig
 
 
+def _twin_legend(ax, ax2, **kwargs) -> None:
+    """One legend on ``ax`` for the lines of ``ax`` and its twin ``ax2``."""
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, **kwargs)
+
+
 def _plain(ax) -> None:
     ax.spines["top"].set_visible(False)
     ax.spines["right"].set_visible(False)
@@ -333,9 +340,7 @@ def session_figure(trace: pd.DataFrame, *, title: str = "",
     for a in (ax, ax2):
         lo, hi = a.get_ylim()
         a.set_ylim(lo, hi + 0.45 * (hi - lo))
-    h1, l1 = ax.get_legend_handles_labels()
-    h2, l2 = ax2.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, loc="upper left", fontsize=8, frameon=False, ncol=3)
+    _twin_legend(ax, ax2, loc="upper left", fontsize=8, frameon=False, ncol=3)
 
     ax = axes[2]
     shade(ax, False)
@@ -449,10 +454,8 @@ def replay_figure(ticks: pd.DataFrame, episodes: pd.DataFrame, *, window_s: tupl
         ax2.plot(e, episodes["k_theta"], "s--", color="#0072B2", markersize=3, label="$K_\\theta$ (N m/deg)")
         ax2.plot(e, episodes["k_varphi"], "^--", color="#009E73", markersize=3, label="$K_\\varphi$ (-)")
         ax2.set_ylabel("evaluated gains")
-        h1, l1 = ax.get_legend_handles_labels()
-        h2, l2 = ax2.get_legend_handles_labels()
-        ax.legend(h1 + h2, l1 + l2, loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=8, ncol=3,
-                  frameon=False)
+        _twin_legend(ax, ax2, loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=8, ncol=3,
+                     frameon=False)
     else:
         ax.text(0.5, 0.5, "no finished episode in this log", transform=ax.transAxes, ha="center")
     ax.set_xlabel("HIL episode")
@@ -462,3 +465,24 @@ def replay_figure(ticks: pd.DataFrame, episodes: pd.DataFrame, *, window_s: tupl
     if path_stem is not None:
         save_figure(fig, path_stem)
     return fig
+
+
+def _render(spec: tuple) -> list[Path]:
+    stem, name, args, kwargs = spec
+    return save_figure(globals()[name](*args, **kwargs), stem)
+
+
+def save_figures(specs: Sequence[tuple], jobs: int = 1) -> list[Path]:
+    """Build and save several figures, in ``jobs`` worker processes when > 1.
+
+    ``specs``: ``(path_stem, function_name, args, kwargs)`` with ``function_name`` one of this
+    module's figure functions. Each figure is saved as PNG and PDF; the files written are
+    returned in the order of ``specs`` (the bytes do not depend on ``jobs``).
+    """
+    specs = list(specs)
+    if jobs <= 1 or len(specs) <= 1:
+        return [p for s in specs for p in _render(s)]
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=min(jobs, len(specs))) as pool:
+        return [p for paths in pool.map(_render, specs) for p in paths]

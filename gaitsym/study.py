@@ -32,7 +32,7 @@ __all__ = [
     "STUDY_FILE", "SUBJECT_FILE", "PROTOCOL_FILE", "TRIALS_DIR", "TRIAL_SUFFIX",
     "TrialSpec", "SessionSpec", "SubjectSpec", "Study", "SubjectResult", "StudyResult",
     "discover_study", "compute_subject", "compute_study", "values_long", "SessionData",
-    "load_session", "session_landscapes",
+    "load_session", "session_landscapes", "with_participation",
 ]
 
 # --------------------------------------------------------------------------------------------
@@ -358,6 +358,7 @@ class StudyResult:
     table: pd.DataFrame
     curves: pd.DataFrame
     trials: pd.DataFrame
+    session: Any = None  # SessionData of compute_study(session_subject=...)
     options: dict[str, Any] = field(default_factory=dict)
 
     def values(self) -> pd.DataFrame:
@@ -489,22 +490,36 @@ def _window(res: Any, window_s: tuple[float, float]) -> Any:
     return replace(res, strides=st[inside].reset_index(drop=True))
 
 
-def _task(args: tuple) -> SubjectResult:
+def _task(args: tuple) -> Any:
+    if args[0] == "session":
+        return load_session(args[1], args[2])
     return compute_subject(*args)
 
 
 def compute_study(study: Study, phase_source: str = "mocap", *, averaging: str = "strides",
                   n_s: int = 3, jobs: int = 1, use_logs: bool = True,
+                  session_subject: str | None = None, session: int = 2,
                   progress: Callable[[int, int], None] | None = None) -> StudyResult:
-    """Metrics of every subject x condition; one InputError listing every failure."""
+    """Metrics of every subject x condition; one InputError listing every failure.
+
+    With ``session_subject``, that subject's session log is also read (in the same worker
+    pool) into ``StudyResult.session`` (:func:`load_session` with the participation)."""
     if phase_source not in _m.PHASE_SOURCES:
         raise InputError(f"phase source {phase_source!r}: expected one of {', '.join(_m.PHASE_SOURCES)}")
     if averaging not in _m.AVERAGING:
         raise InputError(f"averaging {averaging!r}: expected one of {', '.join(_m.AVERAGING)}")
     if not (isinstance(jobs, int) and jobs >= 1):
         raise InputError(f"--jobs {jobs!r}: expected an integer >= 1")
-    tasks = [(s, phase_source, averaging, n_s, use_logs) for s in study.subjects]
-    results: list[SubjectResult | None] = [None] * len(tasks)
+    tasks: list[tuple] = [(s, phase_source, averaging, n_s, use_logs) for s in study.subjects]
+    if session_subject is not None:
+        chosen = [s for s in study.subjects if s.id == session_subject]
+        if not chosen:
+            raise InputError(f"subject {session_subject!r} is not in {study.root} (subjects: "
+                             f"{', '.join(s.id for s in study.subjects)})")
+        if chosen[0].log_for(session) is None:
+            raise InputError(f"{chosen[0].folder}: no log of session {session} for the session figures")
+        tasks.insert(0, ("session", chosen[0], session))  # the longest task first
+    results: list[Any] = [None] * len(tasks)
     total = len(tasks)
     if progress:
         progress(0, total)
@@ -524,6 +539,9 @@ def compute_study(study: Study, phase_source: str = "mocap", *, averaging: str =
                 done += 1
                 if progress:
                     progress(done, total)
+    session_data = None
+    if session_subject is not None:
+        session_data = results.pop(0)
     problems = [p for r in results if r is not None for p in r.problems]
     if problems:
         raise InputError(_problem_text(study.root, problems).replace("nothing was computed",
@@ -534,7 +552,9 @@ def compute_study(study: Study, phase_source: str = "mocap", *, averaging: str =
                                                            for r in results if r is not None}))
     curves = pd.concat([r.curves for r in results if r is not None and len(r.curves)], ignore_index=True)
     trials = pd.concat([r.trials for r in results if r is not None and len(r.trials)], ignore_index=True)
-    return StudyResult(str(study.root), phase_source, averaging, table, curves, trials,
+    if session_data is not None:
+        session_data = with_participation(session_data, trials)
+    return StudyResult(str(study.root), phase_source, averaging, table, curves, trials, session_data,
                        {"n_s": n_s, "use_logs": use_logs, "phase_grid_points": _m.PHASE_GRID_POINTS})
 
 
@@ -567,9 +587,8 @@ def load_session(spec: SubjectSpec, session: int = 2,
     """Read one session log of ``spec`` into an episode trace.
 
     Episode boundaries come from protocol.json's ``episodes`` (ticks) when present, else the
-    ticks' HIL episode numbers. ``trials`` (``StudyResult.trials``) adds the participation:
-    the impaired side's mean peak hip flexion moment of the trial that recorded an episode
-    (``tau_hip_nm_per_kg``; NaN for episodes without a trial).
+    ticks' HIL episode numbers. ``trials`` (``StudyResult.trials``) adds the participation
+    (:func:`with_participation`).
     """
     from gaitsym.control.config import from_toml
     from gaitsym.logs import TOPIC_BO_EPISODE, TOPIC_CONTROLLER_TICK, TOPIC_SESSION_INFO, read_log
@@ -592,17 +611,28 @@ def load_session(spec: SubjectSpec, session: int = 2,
             episodes = pd.DataFrame(eps)
     trace = _m.episode_trace(ticks, episodes, bo)
     trace["tau_hip_nm_per_kg"] = math.nan
-    if trials is not None and len(trials) and episodes is not None:
-        mine = trials[(trials.subject == spec.id) & (trials.session == session)]
-        key = {(r.protocol_phase, r.episode): r.tau_hip_nm_per_kg for r in mine.itertuples()}
-        index_in_phase = episodes.get("index", pd.Series(range(1, len(episodes) + 1)))
-        taus = [key.get((p, int(i)), math.nan) for p, i in zip(episodes["protocol_phase"], index_in_phase)]
-        if len(taus) == len(trace):
-            trace["tau_hip_nm_per_kg"] = taus
+    if episodes is not None and "index" in episodes.columns and len(episodes) == len(trace):
+        trace["phase_index"] = episodes["index"].to_numpy()
     cfg = None
     if data.session_info and data.session_info.get("controller_config_toml"):
         cfg = from_toml(data.session_info["controller_config_toml"], f"{log} session_info").bayesopt
-    return SessionData(spec.id, session, str(log), trace, bo, cfg)
+    out = SessionData(spec.id, session, str(log), trace, bo, cfg)
+    return with_participation(out, trials) if trials is not None else out
+
+
+def with_participation(session: SessionData, trials: pd.DataFrame) -> SessionData:
+    """The session with ``tau_hip_nm_per_kg`` per episode: the impaired side's mean peak hip
+    flexion moment of the trial (``StudyResult.trials``) that recorded the episode (matched
+    by session, protocol phase and episode index; NaN for episodes without a trial)."""
+    from dataclasses import replace
+
+    trace = session.trace.copy()
+    if len(trials) and "phase_index" in trace.columns:
+        mine = trials[(trials.subject == session.subject) & (trials.session == session.session)]
+        key = {(r.protocol_phase, r.episode): r.tau_hip_nm_per_kg for r in mine.itertuples()}
+        trace["tau_hip_nm_per_kg"] = [key.get((p, int(i)), math.nan)
+                                      for p, i in zip(trace["protocol_phase"], trace["phase_index"])]
+    return replace(session, trace=trace)
 
 
 def session_landscapes(session: SessionData, hil_episodes: Sequence[int] | None = None,

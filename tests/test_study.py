@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -176,8 +177,12 @@ def test_cohort_golden_table():
     res = _cohort_result()
     cols = ["subject", "condition"] + list(METRICS) + ["HPI_human"]
     got = res.table[cols].round(6)
+    if os.environ.get("GAITSYM_UPDATE_GOLDEN"):
+        GOLDEN.parent.mkdir(exist_ok=True)
+        got.to_csv(GOLDEN, index=False)
     if not GOLDEN.exists():
-        pytest.skip(f"golden file absent: {GOLDEN} (write it with examples/regenerate_golden.py)")
+        pytest.skip(f"golden file absent: {GOLDEN} (write it with GAITSYM_UPDATE_GOLDEN=1 pytest "
+                    "tests/test_study.py::test_cohort_golden_table)")
     want = pd.read_csv(GOLDEN)
     pd.testing.assert_frame_equal(got.reset_index(drop=True), want, check_dtype=False, atol=1e-6)
 
