@@ -162,8 +162,13 @@ def _compiled_dir(explicit: str | None, tmp: str) -> tuple[str, str]:
     print(f"the current install is pure Python; building the compiled one into {target} ...", flush=True)
     env = dict(os.environ)
     env.pop("GAITSYM_NO_COMPILE", None)
-    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target", target,
-                    str(REPO)], check=True, env=env)
+    proc = subprocess.run([sys.executable, "-m", "pip", "install", "-v", "--no-deps", "--target", target,
+                           str(REPO)], capture_output=True, text=True, env=env)
+    if proc.returncode != 0:
+        sys.exit(f"building the compiled controller failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+    for line in (proc.stdout + proc.stderr).splitlines():
+        if "WARNING (gaitsym build)" in line:
+            print(line.strip())
     return target, "built for this run"
 
 
