@@ -507,8 +507,9 @@ def episode_trace(ticks: pd.DataFrame, episodes: pd.DataFrame | None = None,
                   bo: pd.DataFrame | None = None) -> pd.DataFrame:
     """One row per episode of a session log (:data:`TRACE_COLUMNS`).
 
-    ``ticks``: ControllerTick rows. ``episodes``: the protocol's episodes (columns
-    ``start_tick``, ``end_tick`` = the ticks' ``tick`` numbers, ``protocol_phase``,
+    ``ticks``: ControllerTick rows in log order. ``episodes``: the protocol's episodes
+    (columns ``start_tick``, ``end_tick`` = positions of the episode's first and one-past-last
+    ControllerTick message in the log, docs/study-layout.md; ``protocol_phase``,
     ``condition``, ``hil_episode``); without it, one episode per HIL episode number of the
     ticks in mode hil. Per episode: the gains K_theta, K_varphi (median over its ticks); the
     symmetry errors (eqs. 17-18; phase errors in % of the cycle) and the assistance F_mag
@@ -527,7 +528,7 @@ def episode_trace(ticks: pd.DataFrame, episodes: pd.DataFrame | None = None,
         rows = []
         for k in np.unique(ep[hil]):
             sel = np.flatnonzero(hil & (ep == k))
-            rows.append({"start_tick": tick[sel[0]], "end_tick": tick[sel[-1]] + 1,
+            rows.append({"start_tick": sel[0], "end_tick": sel[-1] + 1,
                          "protocol_phase": "hil", "condition": "", "hil_episode": int(k)})
         episodes = pd.DataFrame(rows, columns=["start_tick", "end_tick", "protocol_phase",
                                                "condition", "hil_episode"])
@@ -536,7 +537,7 @@ def episode_trace(ticks: pd.DataFrame, episodes: pd.DataFrame | None = None,
         objective = dict(zip(bo["episode"].astype(int), bo["objective"].astype(float)))
     out = []
     for n, e in enumerate(episodes.itertuples(index=False), start=1):
-        i0, i1 = np.searchsorted(tick, [int(e.start_tick), int(e.end_tick)])
+        i0, i1 = max(int(e.start_tick), 0), min(int(e.end_tick), tick.size)
         if i1 <= i0:
             continue
         sl = slice(i0, i1)

@@ -250,3 +250,32 @@ def test_real_walking_symmetry_and_sap_vs_plug_in_gait(rel):
     print(f"{rel}: SAP_fle {d['SAP_fle']:.3f} deg, PiG {pig:.3f} deg, SAP_ex {d['SAP_ex']:.3f}, "
           f"TAP_fle {d['TAP_fle']:.2f} %, SI_ROM {d['SI_ROM']:.2f} %, SI_TOA {d['SI_TOA']:.4f}")
     assert d["SAP_fle"] == pytest.approx(pig, abs=0.5)
+
+
+# ------------------------------------------------------------------ the session trace
+
+def test_episode_trace_averages_over_gait_cycles():
+    n = 30
+    gc_valid = (1 << 4) | (1 << 7)
+    flags = np.zeros(n, dtype=int)
+    flags[[4, 9, 14, 19, 24, 29]] = gc_valid
+    flags[2] = 1 << 4  # a gait cycle before the errors are valid: not averaged
+    e = np.arange(n, dtype=float)
+    ticks = pd.DataFrame({"stamp_ns": np.arange(n) * 4_000_000, "tick": np.arange(n), "flags": flags,
+                          "k_theta": np.repeat([1.0, 1.5, 2.0], 10), "k_varphi": 0.5,
+                          "e_theta_fle_deg": e, "e_varphi_fle": e / 100, "e_theta_ex_deg": -e,
+                          "e_varphi_ex": 0.0, "f_mag_nm": 2 * e, "mode": 2, "episode": np.repeat([0, 1, 2], 10)})
+    episodes = pd.DataFrame({"start_tick": [0, 10, 20], "end_tick": [10, 20, 30],
+                             "protocol_phase": ["S2-2"] * 3, "condition": ["ASSISTED_PREDEFINED"] * 3,
+                             "hil_episode": [0, 1, 2]})
+    bo = pd.DataFrame({"episode": [0, 1, 2], "objective": [-3.0, -2.0, -1.0]})
+    tr = M.episode_trace(ticks, episodes, bo)
+    np.testing.assert_allclose(tr["e_theta_fle_deg"], [6.5, 16.5, 26.5])
+    np.testing.assert_allclose(tr["e_varphi_fle_pct"], [6.5, 16.5, 26.5])
+    np.testing.assert_allclose(tr["f_mag_nm"], [13.0, 33.0, 53.0])
+    np.testing.assert_allclose(tr["k_theta"], [1.0, 1.5, 2.0])
+    np.testing.assert_allclose(tr["objective"], [-3.0, -2.0, -1.0])
+    assert list(tr["gait_cycles"]) == [3, 2, 2] and set(tr["mode"]) == {"hil"}
+    # without the protocol's episodes: one per HIL episode of the ticks in mode hil
+    tr2 = M.episode_trace(ticks, None, bo)
+    np.testing.assert_allclose(tr2["e_theta_fle_deg"], tr["e_theta_fle_deg"])
