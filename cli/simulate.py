@@ -18,8 +18,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true", help="replace a previous study in DIR")
     parser.add_argument("--trial-cycles", type=int, default=10, metavar="K",
                         help="gait cycles per C3D trial: the last K of each episode (default 10)")
-    parser.add_argument("--logs", choices=("all", "first", "none"), default="all",
-                        help="session logs to keep: all subjects (default), the first subject's, none")
+    parser.add_argument("--logs", choices=("all", "first", "first-s1", "none"), default="all",
+                        help="session logs to keep: all subjects' (default), the first subject's, the first "
+                             "subject's session 1 only, none")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
 
 

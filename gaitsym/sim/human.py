@@ -29,6 +29,9 @@ ANKLE_LANDMARKS = ((0.0, 0.0), (0.07, -5.0), (0.45, 10.0), (0.62, -14.0), (0.85,
 N_HARMONICS = 6
 STANCE_END = 0.62
 TERMINAL_SWING = 0.85
+PRESWING = 0.45
+"""The placement control fades out from terminal stance (45 %) to toe-off: the unloading leg
+is free to be swung forward (by the hip flexors and by the exoskeleton)."""
 """Start of the stiff foot-placement control in terminal swing (fully on 5 % later)."""
 """Toe-off at 62 % of the gait cycle (slow walking; Perry & Burnfield 2010)."""
 
@@ -160,7 +163,7 @@ def nominal_gait(subject: SubjectParams, n_ticks: int, rng: np.random.Generator)
     couple_w = np.where((ph > 0.15) & (ph < 0.75), 0.5 * (1.0 - np.cos(2 * np.pi * (ph - 0.15) / 0.6)), 0.0)
     pi = np.mod(p_i, 1.0)
     stance_w = _window(pi, 0.0, STANCE_END, 0.05)
-    control_w = _window(pi, TERMINAL_SWING - 1.0 + 0.05, STANCE_END, 0.05)
+    control_w = _window(pi, TERMINAL_SWING - 1.0 + 0.05, PRESWING, 0.05, STANCE_END - PRESWING)
     pstride = np.mod(phase, 1.0)
     landing = np.where(pstride < STANCE_END, 0.5 * (1 + np.cos(np.pi * pstride / STANCE_END)),
                        np.where(pstride >= TERMINAL_SWING, 1.0, 0.0))
@@ -175,15 +178,17 @@ def nominal_gait(subject: SubjectParams, n_ticks: int, rng: np.random.Generator)
                        control_w, landing, landing_rate, placement)
 
 
-def _window(p: np.ndarray, start: float, end: float, ramp: float) -> np.ndarray:
-    """1 on [start, end] of the cycle, 0 outside, half-cosine ramps of ``ramp`` (wraps at 1)."""
+def _window(p: np.ndarray, start: float, end: float, ramp: float, ramp_out: float | None = None) -> np.ndarray:
+    """1 on [start, end] of the cycle, 0 outside, half-cosine ramps of ``ramp`` before start and
+    ``ramp_out`` (default ``ramp``) after end (wraps at 1)."""
+    ramp_out = ramp if ramp_out is None else ramp_out
     d_in = np.mod(p - (start - ramp), 1.0)
-    length = end - start + 2 * ramp
+    length = end - start + ramp + ramp_out
     w = np.zeros_like(p)
     inside = d_in < length
     x = d_in[inside]
     up = np.clip(x / ramp, 0, 1)
-    down = np.clip((length - x) / ramp, 0, 1)
+    down = np.clip((length - x) / ramp_out, 0, 1)
     w[inside] = 0.5 * (1 - np.cos(np.pi * np.minimum(up, down)))
     return w
 

@@ -26,6 +26,7 @@ from gaitsym.sim.protocol import CONDITIONS, SessionResult, run_session
 from gaitsym.sim.subject import SubjectParams, draw_subjects
 
 STUDY_FILE = "study.toml"
+LOG_CHOICES = ("all", "first", "first-s1", "none")
 TRIAL_MARGIN_S = 0.3
 """Capture this much before and after the trial's gait cycles (complete strides at both ends)."""
 
@@ -38,7 +39,8 @@ class StudyOptions:
     """Gait cycles per C3D trial: the last ``trial_cycles`` of each episode of a condition
     (10 = the controller's evaluation window of an episode)."""
     logs: str = "all"
-    """Which session logs to keep: "all", "first" (the first subject's only) or "none"."""
+    """Which session logs to keep: "all", "first" (the first subject's), "first-s1" (the first
+    subject's session 1 only) or "none". The trials are written either way."""
 
     def __post_init__(self) -> None:
         if not (isinstance(self.subjects, int) and 1 <= self.subjects <= 99):
@@ -48,8 +50,8 @@ class StudyOptions:
         if not (isinstance(self.trial_cycles, int) and 1 <= self.trial_cycles <= 20):
             raise InputError(f"--trial-cycles {self.trial_cycles}: expected an integer from 1 to 20 "
                              "(an episode has 20 gait cycles)")
-        if self.logs not in ("all", "first", "none"):
-            raise InputError(f"--logs {self.logs!r}: expected all, first or none")
+        if self.logs not in LOG_CHOICES:
+            raise InputError(f"--logs {self.logs!r}: expected one of {', '.join(LOG_CHOICES)}")
 
 
 def check_output_folder(out: Path, force: bool) -> None:
@@ -106,7 +108,7 @@ def _trial_window(result: SessionResult, episode, cycles: int) -> tuple[int, int
     return start_ns, n_frames
 
 
-def write_subject(subject: SubjectParams, folder: Path, options: StudyOptions, keep_logs: bool,
+def write_subject(subject: SubjectParams, folder: Path, options: StudyOptions, keep_logs: tuple[int, ...],
                   progress: Callable[[str], None] | None = None) -> dict[str, object]:
     """Simulate both sessions of ``subject`` and write its complete folder at ``folder``."""
     tmp = folder.parent / f".{folder.name}.partial"
@@ -146,7 +148,7 @@ def write_subject(subject: SubjectParams, folder: Path, options: StudyOptions, k
         hil = [h.to_dict() for h in s2.hil_history]
         protocol = {
             "subject": subject.subject_id,
-            "sessions": {f"S{r.session}": {"log": f"sessions/S{r.session}.mcap" if keep_logs else None,
+            "sessions": {f"S{r.session}": {"log": f"sessions/S{r.session}.mcap" if r.session in keep_logs else None,
                                             "ticks": r.ticks} for r in results},
             "episodes": [e.to_dict() for r in results for e in r.episodes],
             "trials": trials,
@@ -155,8 +157,11 @@ def write_subject(subject: SubjectParams, folder: Path, options: StudyOptions, k
                     "optimum_k_varphi": hil[-1]["k_varphi"] if hil else None},
         }
         write_text_atomic(tmp / "protocol.json", json.dumps(protocol, indent=1, default=_jsonable) + "\n")
+        for r in results:
+            if r.session not in keep_logs:
+                (tmp / "sessions" / f"S{r.session}.mcap").unlink()
         if not keep_logs:
-            shutil.rmtree(tmp / "sessions")
+            (tmp / "sessions").rmdir()
         if folder.exists():
             shutil.rmtree(folder)
         os.replace(tmp, folder)
@@ -192,7 +197,8 @@ def simulate_study(out: str | Path, options: StudyOptions, force: bool = False,
     summaries = []
     subjects = draw_subjects(options.subjects, options.seed)
     for i, subject in enumerate(subjects):
-        keep = options.logs == "all" or (options.logs == "first" and i == 0)
+        keep = {"all": (1, 2), "first": (1, 2) if i == 0 else (), "first-s1": (1,) if i == 0 else (),
+                "none": ()}[options.logs]
         summaries.append(write_subject(subject, out / subject.subject_id, options, keep, progress))
     study = {"generator": f"gaitsym {gaitsym.__version__} simulate", "simulated": True,
              "seed": options.seed, "trial_cycles": options.trial_cycles, "logs": options.logs,
