@@ -38,6 +38,7 @@ COMPILED = [
     "gaitsym/control/sea.py",
     "gaitsym/control/controller.py",
     "gaitsym/hardware/base.py",
+    "gaitsym/hardware/playback.py",
 ]
 """The modules that run at every control tick (objective, bayesopt, hil run once per episode)."""
 

@@ -2,7 +2,7 @@
 
 Verified replay (a log with controller ticks): the log is read chunk by chunk (memory does
 not grow with its length); every logged tick is re-run through
-:class:`~gaitsym.hardware.replay.ReplayHardware` and the one control loop with exactly
+replay-mode hardware (:func:`~gaitsym.hardware.replay.replay_hardware`) and the one control loop with exactly
 the samples it consumed live, and every output field is compared bit for bit with the
 logged one. The verdict is ``match`` (all equal) or ``diverged`` (the first divergent tick
 and field, and the largest difference per field).
@@ -33,8 +33,9 @@ from gaitsym.control.controller import FLAG_HIL_CONVERGED, MODES, AANController,
 from gaitsym.control.hil import EpisodeResult
 from gaitsym.errors import InputError
 from gaitsym.hardware.base import run
-from gaitsym.hardware.recording import TICK_FIELDS, TickCollector
-from gaitsym.hardware.replay import ReplayHardware, SensorStreams, open_loop_ticks
+from gaitsym.hardware.playback import TickCollector
+from gaitsym.hardware.recording import TICK_FIELDS, tick_table
+from gaitsym.hardware.replay import SensorStreams, open_loop_ticks, replay_hardware
 from gaitsym.logs import topics
 from gaitsym.logs.reader import Damage, LogReader
 
@@ -157,6 +158,8 @@ class _Comparator:
             a = np.asarray(logged[name])
             b = np.asarray(replayed[name]).astype(a.dtype)
             same = bit_equal(a, b)
+            if same.all():
+                continue  # the usual case: nothing to measure
             with np.errstate(invalid="ignore"):
                 diff = np.abs(a.astype(np.float64) - b.astype(np.float64))
             diff = np.where(same, 0.0, np.where(np.isnan(diff), np.inf, diff))  # NaN vs number: inf
@@ -393,12 +396,12 @@ class _VerifiedReplay:
 
     def _process(self, tick_block: np.ndarray) -> None:
         names = tick_block.dtype.names
-        hw = ReplayHardware(_streams(self.imu, self.enc), tick_block["stamp_ns"], tick_block["imu_seq"],
+        hw = replay_hardware(_streams(self.imu, self.enc), tick_block["stamp_ns"], tick_block["imu_seq"],
                             tick_block["enc_seq"] if self.sea_topic is not None else None,
                             tick_block["mode"] if "mode" in names else None)
         n_episodes = len(self.collector.episodes)
         run(self.controller, hw, self.collector)
-        replayed = self.collector.columns()
+        replayed = tick_table(self.collector)
         self.milestones.update(replayed)
         logged_all = {n: tick_block[n] for n in names}
         logged = {n: v[hw.tick_index] for n, v in logged_all.items()}
@@ -447,10 +450,10 @@ def _open_loop(streams: SensorStreams, cfg: ControllerConfig, source: str, info,
                table, damage: Damage | None = None) -> ReplayResult:
     controller = AANController(cfg)
     ticks = open_loop_ticks(streams, rate_hz=250.0)
-    hw = ReplayHardware(streams, ticks)
+    hw = replay_hardware(streams, ticks)
     collector = TickCollector()
     run(controller, hw, collector)
-    replayed = collector.columns()
+    replayed = tick_table(collector)
     milestones = _Milestones()
     milestones.update(replayed)
     if table is not None:

@@ -76,10 +76,13 @@ def torque_curve(varphi: float, varphi_start: float, rise: float, a: float) -> f
 class AssistiveTorque:
     """Iterative learning control of the assistive torque of the impaired leg."""
 
-    __slots__ = ("config", "f_mag_nm", "varphi_start")
+    __slots__ = ("config", "f_mag_nm", "varphi_start", "_rise", "_a", "_limit")
 
     def __init__(self, config: AssistConfig | None = None) -> None:
         self.config = config or AssistConfig()
+        self._rise = self.config.rise
+        self._a = self.config.a
+        self._limit = self.config.torque_limit_nm
         self.reset()
 
     def reset(self) -> None:
@@ -107,6 +110,5 @@ class AssistiveTorque:
 
     def torque(self, varphi_imp: float) -> float:
         """tau_d at the impaired leg's corrected phase (eqs. 19, 24), clamped."""
-        cfg = self.config
-        tau = self.f_mag_nm * torque_curve(varphi_imp, self.varphi_start, cfg.rise, cfg.a)
-        return min(max(tau, -cfg.torque_limit_nm), cfg.torque_limit_nm)
+        tau = self.f_mag_nm * torque_curve(varphi_imp, self.varphi_start, self._rise, self._a)
+        return min(max(tau, -self._limit), self._limit)

@@ -148,6 +148,8 @@ class AANController:
         self.sea = SeaTorqueLoop(cfg.sea)
         self.hil = HilSchedule(cfg.hil, bayesopt=cfg.bayesopt, objective=cfg.objective)
         self._max_age_ns = int(round(cfg.max_sample_age_s * 1e9))
+        self._left_is_imp = cfg.impaired_side == "left"
+        self._fixed_params = (cfg.k_theta, cfg.k_varphi)
         self.reset()
 
     def reset(self) -> None:
@@ -175,7 +177,7 @@ class AANController:
         """(K_theta, K_varphi) in effect."""
         if self.mode == "hil":
             return self.hil.params
-        return self.config.k_theta, self.config.k_varphi
+        return self._fixed_params
 
     def step(
         self,
@@ -189,7 +191,7 @@ class AANController:
     ) -> TickOutput:
         """One control tick at time ``t_ns`` on the latest samples (stamps in integer ns)."""
         flags = 0
-        left_is_imp = self.config.impaired_side == "left"
+        left_is_imp = self._left_is_imp
         max_age = self._max_age_ns
         imu_ok = not (math.isnan(hip_left_rad) or math.isnan(hip_right_rad)) and t_ns - imu_t_ns <= max_age
         osc_l, osc_r = self.osc_left, self.osc_right

@@ -67,10 +67,17 @@ class OscillatorConfig:
 class AdaptiveOscillator:
     """The adaptive oscillator of one leg. ``step`` consumes one hip-angle sample."""
 
-    __slots__ = ("config", "rho", "omega", "alpha", "beta", "theta_rec", "_last_t_ns", "_cos", "_sin")
+    __slots__ = ("config", "rho", "omega", "alpha", "beta", "theta_rec", "_last_t_ns", "_cos", "_sin",
+                 "_psi", "_epsilon", "_max_dt_s", "_omega_min", "_omega_max")
 
     def __init__(self, config: OscillatorConfig | None = None) -> None:
         self.config = config or OscillatorConfig()
+        cfg = self.config
+        self._psi = cfg.psi
+        self._epsilon = cfg.epsilon
+        self._max_dt_s = cfg.max_dt_s
+        self._omega_min = cfg.omega_min_rad_s
+        self._omega_max = cfg.omega_max_rad_s
         self.reset()
 
     def reset(self) -> None:
@@ -102,7 +109,7 @@ class AdaptiveOscillator:
             return self.phase
         dt = (t_ns - last) * 1e-9
         cfg = self.config
-        if dt > cfg.max_dt_s:
+        if dt > self._max_dt_s:
             # A gap (lost samples): keep going at the learned frequency, learn nothing
             # from a sample that no longer continues the waveform.
             self.rho = (self.rho + self.omega * dt) % TWO_PI
@@ -124,15 +131,15 @@ class AdaptiveOscillator:
             basis_s[j] = sj
             rec += alpha[j] * cj + beta[j] * sj
         e = theta_rad - rec
-        coupling = cfg.psi * e * s1
-        ge = cfg.epsilon * e * dt
+        coupling = self._psi * e * s1
+        ge = self._epsilon * e * dt
         alpha[0] += ge  # cos(0) = 1, sin(0) = 0: beta_0 never moves
         for j in range(1, len(alpha)):
             alpha[j] += ge * basis_c[j]
             beta[j] += ge * basis_s[j]
         self.rho = (rho + (self.omega - coupling) * dt) % TWO_PI
         omega = self.omega - coupling * dt
-        self.omega = min(max(omega, cfg.omega_min_rad_s), cfg.omega_max_rad_s)
+        self.omega = min(max(omega, self._omega_min), self._omega_max)
         self.theta_rec = rec
         return self.phase
 

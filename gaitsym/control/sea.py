@@ -133,13 +133,16 @@ class SeaTorqueLoop:
     """The discrete cascade PI torque loop of eq. 26."""
 
     __slots__ = ("config", "spring", "i_pos", "i_vel", "velocity", "_fb_prev", "_use_motor", "alpha", "saturated",
-                 "_g", "_g_dt")
+                 "_g", "_g_dt", "_k_pp", "_k_pi", "_k_vp", "_k_vi", "_k_f", "_limit")
 
     def __init__(self, config: SeaConfig | None = None) -> None:
         self.config = config or SeaConfig()
         points: Any = self.config  # untyped read (mypyc): spring points given as lists work too
         self.spring = SpringCurve(points.spring_alpha_rad, points.spring_torque_nm)
         self._use_motor = self.config.velocity_feedback == "motor"
+        c = self.config
+        self._k_pp, self._k_pi, self._k_vp, self._k_vi, self._k_f = c.k_pp, c.k_pi, c.k_vp, c.k_vi, c.k_f
+        self._limit = c.motor_torque_limit_nm
         self.reset()
 
     def reset(self) -> None:
@@ -168,16 +171,16 @@ class SeaTorqueLoop:
                 self._g = 1.0 - math.exp(-2.0 * math.pi * cfg.velocity_cutoff_hz * dt_s)
             self.velocity += self._g * (raw - self.velocity)
         err = self.spring.deflection_rad(tau_d_nm) - alpha
-        vel_ref = cfg.k_pp * err + self.i_pos
+        vel_ref = self._k_pp * err + self.i_pos
         vel_err = vel_ref - self.velocity
-        tau = cfg.k_vp * vel_err + self.i_vel + cfg.k_f * tau_d_nm
-        limit = cfg.motor_torque_limit_nm
+        tau = self._k_vp * vel_err + self.i_vel + self._k_f * tau_d_nm
+        limit = self._limit
         tau_m = min(max(tau, -limit), limit)
         self.saturated = tau_m != tau
         if dt_s > 0.0:
             # Conditional integration (anti-windup): freeze while saturated the same way.
             if not (self.saturated and (tau > 0.0) == (err > 0.0)):
-                self.i_pos += cfg.k_pi * err * dt_s
+                self.i_pos += self._k_pi * err * dt_s
             if not (self.saturated and (tau > 0.0) == (vel_err > 0.0)):
-                self.i_vel += cfg.k_vi * vel_err * dt_s
+                self.i_vel += self._k_vi * vel_err * dt_s
         return tau_m

@@ -81,10 +81,11 @@ class LandmarkDetector:
 
     __slots__ = ("config", "_seek", "_ext", "_ext_t_ns", "_ext_phi_imp", "_ext_phi_hlth",
                  "_max", "_max_t_ns", "_max_phi", "_min", "_min_t_ns", "_min_phi",
-                 "event_t_ns", "event_phi_imp", "event_phi_hlth", "latency_ns")
+                 "event_t_ns", "event_phi_imp", "event_phi_hlth", "latency_ns", "_h")
 
     def __init__(self, config: SyncConfig | None = None) -> None:
         self.config = config or SyncConfig()
+        self._h = self.config.hysteresis_rad
         self.reset()
 
     def reset(self) -> None:
@@ -105,7 +106,7 @@ class LandmarkDetector:
         On an event, ``event_t_ns``, ``event_phi_imp``, ``event_phi_hlth`` hold the time and
         raw phases at the extremum and ``latency_ns`` the confirmation delay.
         """
-        h = self.config.hysteresis_rad
+        h = self._h
         seek = self._seek
         if seek != EVENT_MIN and delta_theta > self._max:
             self._max, self._max_t_ns, self._max_phi = delta_theta, t_ns, (phi_imp, phi_hlth)
@@ -136,12 +137,13 @@ class PhaseSync:
     impaired (maximum) and healthy (minimum) landmark.
     """
 
-    __slots__ = ("config", "target_at_max", "target_at_min", "delta", "e_k", "t_k_ns", "_active")
+    __slots__ = ("config", "target_at_max", "target_at_min", "delta", "e_k", "t_k_ns", "_active", "_k_phi")
 
     def __init__(self, target_at_max: float, target_at_min: float, config: SyncConfig | None = None) -> None:
         self.config = config or SyncConfig()
         self.target_at_max = target_at_max
         self.target_at_min = target_at_min
+        self._k_phi = self.config.k_phi
         self.reset()
 
     def reset(self) -> None:
@@ -164,5 +166,5 @@ class PhaseSync:
             decay = math.exp(-omega_rad_s * (t_ns - self.t_k_ns) * 1e-9)
             # The error is wrapped so delta follows e_k the short way round the circle.
             gap = (self.e_k - self.delta + 0.5) % 1.0 - 0.5
-            self.delta = (self.delta + self.config.k_phi * gap * decay * dt_s + 0.5) % 1.0 - 0.5
+            self.delta = (self.delta + self._k_phi * gap * decay * dt_s + 0.5) % 1.0 - 0.5
         return unit_phase(phi - self.delta)

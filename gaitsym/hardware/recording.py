@@ -5,12 +5,13 @@
 them in batches (one batch per second of ticks by default), which is what keeps recording
 cheap next to the controller; messages are ordered by stamp either way.
 
-:class:`TickCollector` keeps the ticks in memory as columns (the replay compares them with
-the logged ones).
+:class:`~gaitsym.hardware.playback.TickCollector` keeps the ticks in memory (the replay
+compares them with the logged ones); :func:`tick_table` turns them into columns.
 """
 
 from __future__ import annotations
 
+import typing
 from collections.abc import Sequence
 
 import numpy as np
@@ -18,11 +19,16 @@ import numpy as np
 from gaitsym.control.controller import TickOutput
 from gaitsym.control.hil import EpisodeResult
 from gaitsym.hardware.base import EncoderSample, ImuSample, RunSummary
+from gaitsym.hardware.playback import TickCollector
 from gaitsym.logs import topics
 from gaitsym.logs.recorder import Recorder as McapRecorder
 
 TICK_FIELDS = TickOutput._fields
 """Fields of a tick as logged, in TickOutput order (``t_ns`` is the message's ``stamp_ns``)."""
+
+TICK_DTYPE = np.dtype([(k, np.float64 if t is float else np.int64)
+                       for k, t in typing.get_type_hints(TickOutput).items()])
+"""In-memory column types of a tick: float64 for the float outputs, int64 for the counters."""
 
 
 def tick_columns(rows: list[tuple], imu_seq: list[int], enc_seq: list[int]) -> dict[str, np.ndarray]:
@@ -103,29 +109,10 @@ class LogRecorder:
         self._imu, self._enc, self._ticks, self._imu_seq, self._enc_seq = [], [], [], [], []
 
 
-class TickCollector:
-    """Keep the loop's ticks (and episodes) in memory."""
-
-    def __init__(self) -> None:
-        self.rows: list[tuple] = []
-        self.episodes: list[EpisodeResult] = []
-
-    def samples(self, imu: Sequence[ImuSample], enc: Sequence[EncoderSample]) -> None:
-        pass
-
-    def tick(self, out: TickOutput, imu_seq: int, enc_seq: int) -> None:
-        self.rows.append(out)
-
-    def episode(self, result: EpisodeResult) -> None:
-        self.episodes.append(result)
-
-    def columns(self) -> dict[str, np.ndarray]:
-        """The collected ticks as column arrays (TickOutput field names); empties the buffer."""
-        if not self.rows:
-            return {k: np.array([]) for k in TICK_FIELDS}
-        cols = {k: np.array(v) for k, v in zip(TICK_FIELDS, zip(*self.rows))}
-        self.rows = []
-        return cols
+def tick_table(collector: TickCollector) -> dict[str, np.ndarray]:
+    """The ticks collected since the last call as column arrays (TickOutput field names)."""
+    table = np.array(collector.take_rows(), dtype=TICK_DTYPE)  # one C loop over the tuples
+    return {k: table[k] for k in TICK_FIELDS}
 
 
 def record_session(controller, hardware, path, session_info: dict, **recorder_options) -> RunSummary:

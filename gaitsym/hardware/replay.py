@@ -1,7 +1,7 @@
 """Replay-mode hardware: feeds a log's samples to the controller exactly as they were fed live.
 
 Verified replay: each logged controller tick says which IMU and encoder sample (by
-sequence number) it consumed; :class:`ReplayHardware` hands exactly those to the
+sequence number) it consumed; :func:`replay_hardware` hands exactly those to the
 controller at the logged tick time, and captures the commands instead of sending them. A
 tick whose consumed samples are missing from the log (a gap, e.g. a corrupt chunk) is not
 run: replay continues at the next complete tick and the skipped ticks are reported, since
@@ -14,13 +14,13 @@ each consumes the newest sample stamped at or before the tick, the live associat
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from gaitsym.control.controller import MODES
-from gaitsym.hardware.base import NO_SEQ, EncoderSample, ImuSample
+from gaitsym.hardware.base import NO_SEQ
+from gaitsym.hardware.playback import Playback
 
 
 @dataclass(frozen=True)
@@ -54,115 +54,100 @@ def _rows_by_seq(seq_log: np.ndarray, wanted: np.ndarray) -> np.ndarray:
     return rows.astype(np.int64)
 
 
-class ReplayHardware:
-    """Hardware that plays back a log tick by tick (see the module docstring)."""
+def replay_hardware(
+    streams: SensorStreams,
+    tick_t_ns: np.ndarray,
+    tick_imu_seq: np.ndarray | None = None,
+    tick_enc_seq: np.ndarray | None = None,
+    tick_mode: np.ndarray | None = None,
+    report_arrivals: bool = False,
+    commands: dict[int, str] | None = None,
+) -> Playback:
+    """Hardware that plays ``streams`` back at the ticks ``tick_t_ns`` (see the module
+    docstring).
 
-    def __init__(
-        self,
-        streams: SensorStreams,
-        tick_t_ns: np.ndarray,
-        tick_imu_seq: np.ndarray | None = None,
-        tick_enc_seq: np.ndarray | None = None,
-        tick_mode: np.ndarray | None = None,
-        report_arrivals: bool = False,
-        commands: dict[int, str] | None = None,
-    ) -> None:
-        """``tick_mode``: the logged mode per tick (its changes are replayed as operator
-        commands). Open-loop association only: ``report_arrivals`` makes :meth:`arrived`
-        return the samples stamped since the previous tick, as a live driver would, so the
-        run can be recorded into a new log; ``commands`` maps tick indices to operator mode
-        commands."""
-        n = len(tick_t_ns)
-        self.streams = streams
-        if tick_imu_seq is None:
-            imu_rows = np.searchsorted(streams.imu_t_ns, tick_t_ns, side="right") - 1
-            imu_rows = np.where(imu_rows < 0, -2, imu_rows)
-        else:
-            imu_rows = _rows_by_seq(np.asarray(streams.imu_seq), np.asarray(tick_imu_seq))
-        if not streams.has_encoders:
-            enc_rows = np.full(n, -2, dtype=np.int64)
-        elif tick_enc_seq is None:
-            enc_rows = np.searchsorted(streams.enc_t_ns, tick_t_ns, side="right") - 1
-            enc_rows = np.where(enc_rows < 0, -2, enc_rows)
-        else:
-            enc_rows = _rows_by_seq(np.asarray(streams.enc_seq), np.asarray(tick_enc_seq))
-        complete = (imu_rows != -1) & (enc_rows != -1)
-        self.gap_ticks = np.flatnonzero(~complete)
-        """Indices of logged ticks skipped because their samples are not in the log."""
-        self.tick_index = np.flatnonzero(complete)
-        """Indices (into the logged ticks) of the ticks that are replayed, in order."""
-        self._t = tick_t_ns[complete].tolist()
-        self._imu = self._samples(imu_rows[complete], streams.imu_seq, streams.imu_t_ns,
-                                  streams.hip_left_rad, streams.hip_right_rad, ImuSample)
-        if streams.has_encoders:
-            self._enc = self._samples(enc_rows[complete], streams.enc_seq, streams.enc_t_ns,
-                                      streams.theta_rad, streams.q_rad, EncoderSample)
-        else:
-            self._enc = [None] * len(self._t)
-        if tick_mode is None:
-            self._cmd = [None] * len(self._t)
-            for i, mode in (commands or {}).items():
-                if 0 <= i < len(self._cmd):
-                    self._cmd[i] = mode
-        else:
-            modes = np.asarray(tick_mode)[complete]
-            change = np.ones(len(modes), bool)
-            change[1:] = modes[1:] != modes[:-1]
-            self._cmd = [MODES[int(m)] if c else None for m, c in zip(modes.tolist(), change.tolist())]
-        self._arrivals = None
-        if report_arrivals:
-            if tick_imu_seq is not None:
-                raise ValueError("report_arrivals needs the open-loop association (no logged ticks)")
-            self._arrivals = (self._arrived_rows(imu_rows[complete], len(streams.imu_t_ns)),
-                              self._arrived_rows(enc_rows[complete], len(streams.enc_t_ns))
-                              if streams.has_encoders else None)
-        self._i = -1
-        self.torque_commands: list[float] = []
+    With ``tick_imu_seq`` / ``tick_enc_seq`` (a verified replay) each tick gets exactly the
+    samples it consumed live; without them (open loop) the newest sample stamped at or before
+    the tick. ``tick_mode``: the logged mode per tick (its changes are replayed as operator
+    commands). Open loop only: ``report_arrivals`` makes ``arrived()`` return the samples
+    stamped since the previous tick, as a live driver would, so the run can be recorded into
+    a new log; ``commands`` maps tick indices to operator mode commands.
 
-    @staticmethod
-    def _samples(rows, seq, t_ns, a, b, cls) -> list:
-        rows = np.asarray(rows)
-        valid = rows >= 0
-        r = np.where(valid, rows, 0)
-        cols = (np.asarray(seq)[r].tolist(), np.asarray(t_ns)[r].tolist(),
-                np.asarray(a)[r].tolist(), np.asarray(b)[r].tolist())
-        return [cls(*v) if ok else None for ok, *v in zip(valid.tolist(), *cols)]
+    The returned :class:`~gaitsym.hardware.playback.Playback` also carries ``gap_ticks``
+    (indices of logged ticks skipped because their samples are not in the log) and
+    ``tick_index`` (indices of the ticks that are replayed, in order).
+    """
+    n = len(tick_t_ns)
+    if tick_imu_seq is None:
+        imu_rows = _newest_rows(streams.imu_t_ns, tick_t_ns)
+    else:
+        imu_rows = _rows_by_seq(np.asarray(streams.imu_seq), np.asarray(tick_imu_seq))
+    if not streams.has_encoders:
+        enc_rows = np.full(n, -2, dtype=np.int64)
+    elif tick_enc_seq is None:
+        enc_rows = _newest_rows(streams.enc_t_ns, tick_t_ns)
+    else:
+        enc_rows = _rows_by_seq(np.asarray(streams.enc_seq), np.asarray(tick_enc_seq))
+    complete = (imu_rows != -1) & (enc_rows != -1)
+    imu_rows, enc_rows = imu_rows[complete], enc_rows[complete]
+    ticks = tick_t_ns[complete].tolist()
+    imu = _samples(imu_rows, streams.imu_seq, streams.imu_t_ns, streams.hip_left_rad, streams.hip_right_rad)
+    if streams.has_encoders:
+        enc = _samples(enc_rows, streams.enc_seq, streams.enc_t_ns, streams.theta_rad, streams.q_rad)
+    else:
+        enc = [None] * len(ticks)
+    if tick_mode is None:
+        cmd: list[str | None] = [None] * len(ticks)
+        for i, mode in (commands or {}).items():
+            if 0 <= i < len(cmd):
+                cmd[i] = mode
+    else:
+        modes = np.asarray(tick_mode)[complete]
+        change = np.ones(len(modes), bool)
+        change[1:] = modes[1:] != modes[:-1]
+        cmd = [MODES[int(m)] if c else None for m, c in zip(modes.tolist(), change.tolist())]
+    arrivals = None
+    if report_arrivals:
+        if tick_imu_seq is not None:
+            raise ValueError("report_arrivals needs the open-loop association (no logged ticks)")
+        imu_new = _arrivals(imu_rows, streams.imu_seq, streams.imu_t_ns, streams.hip_left_rad, streams.hip_right_rad)
+        enc_new = (_arrivals(enc_rows, streams.enc_seq, streams.enc_t_ns, streams.theta_rad, streams.q_rad)
+                   if streams.has_encoders else [[] for _ in ticks])
+        arrivals = list(zip(imu_new, enc_new))
+    hw = Playback(ticks, imu, enc, cmd, arrivals)
+    hw.gap_ticks = np.flatnonzero(~complete)
+    hw.tick_index = np.flatnonzero(complete)
+    return hw
 
-    def next_tick(self) -> int | None:
-        self._i += 1
-        return self._t[self._i] if self._i < len(self._t) else None
 
-    def read_command(self) -> str | None:
-        return self._cmd[self._i]
+def _newest_rows(sample_t_ns: np.ndarray, tick_t_ns: np.ndarray) -> np.ndarray:
+    """The live association: per tick the newest sample stamped at or before it (-2: none yet)."""
+    rows = np.searchsorted(sample_t_ns, tick_t_ns, side="right") - 1
+    return np.where(rows < 0, -2, rows)
 
-    def read_sensors(self) -> tuple[ImuSample | None, EncoderSample | None]:
-        return self._imu[self._i], self._enc[self._i]
 
-    def arrived(self) -> tuple[Sequence[ImuSample], Sequence[EncoderSample]]:
-        if self._arrivals is None:
-            return (), ()  # already in the log
-        imu_bounds, enc_bounds = self._arrivals
-        st = self.streams
-        a, b = imu_bounds[self._i]
-        imu = [ImuSample(*v) for v in zip(st.imu_seq[a:b].tolist(), st.imu_t_ns[a:b].tolist(),
-                                          st.hip_left_rad[a:b].tolist(), st.hip_right_rad[a:b].tolist())]
-        enc: list[EncoderSample] = []
-        if enc_bounds is not None:
-            a, b = enc_bounds[self._i]
-            enc = [EncoderSample(*v) for v in zip(st.enc_seq[a:b].tolist(), st.enc_t_ns[a:b].tolist(),
-                                                  st.theta_rad[a:b].tolist(), st.q_rad[a:b].tolist())]
-        return imu, enc
+def _samples(rows, seq, t_ns, a, b) -> list:
+    """Per tick the consumed sample as a plain (seq, t_ns, a, b) tuple (the field order of
+    ImuSample / EncoderSample: named tuples cost more to build than the loop spends), or
+    None where the tick consumed nothing."""
+    rows = np.asarray(rows)
+    valid = rows >= 0
+    r = np.where(valid, rows, 0)
+    samples = list(zip(np.asarray(seq)[r].tolist(), np.asarray(t_ns)[r].tolist(),
+                       np.asarray(a)[r].tolist(), np.asarray(b)[r].tolist()))
+    for i in np.flatnonzero(~valid).tolist():
+        samples[i] = None
+    return samples
 
-    @staticmethod
-    def _arrived_rows(rows: np.ndarray, n_samples: int) -> list[tuple[int, int]]:
-        """Per tick, the row range [a, b) of samples that arrived since the previous tick."""
-        newest = np.maximum.accumulate(np.where(rows >= 0, rows, -1))
-        end = newest + 1
-        start = np.concatenate([[0], end[:-1]])
-        return list(zip(start.tolist(), end.tolist()))
 
-    def write_torque(self, tau_m_nm: float) -> None:
-        self.torque_commands.append(tau_m_nm)
+def _arrivals(rows, seq, t_ns, a, b) -> list[list[tuple]]:
+    """Per tick, the samples stamped since the previous tick (what a live driver receives)."""
+    newest = np.maximum.accumulate(np.where(rows >= 0, rows, -1)) if len(rows) else np.array([], int)
+    end = (newest + 1).tolist()
+    start = [0] + end[:-1]
+    every = list(zip(np.asarray(seq).tolist(), np.asarray(t_ns).tolist(),
+                     np.asarray(a).tolist(), np.asarray(b).tolist()))
+    return [every[i:j] for i, j in zip(start, end)]
 
 
 def open_loop_ticks(streams: SensorStreams, rate_hz: float = 250.0) -> np.ndarray:

@@ -50,10 +50,10 @@ def record_synthetic_session(path, duration_s: float = 60.0, config=None, comman
     """
     from gaitsym.control.controller import AANController, ControllerConfig
     from gaitsym.hardware.recording import record_session
-    from gaitsym.hardware.replay import ReplayHardware, open_loop_ticks
+    from gaitsym.hardware.replay import open_loop_ticks, replay_hardware
 
     streams = walking_streams(duration_s, seed)
-    hw = ReplayHardware(streams, open_loop_ticks(streams), report_arrivals=True, commands=commands)
+    hw = replay_hardware(streams, open_loop_ticks(streams), report_arrivals=True, commands=commands)
     ctl = AANController(config or ControllerConfig(mode="hil"))
     info = {"subject": "SYN01", "condition": "SYNTHETIC", "protocol_phase": "", "mode": "sim", "seed": seed,
             "notes": "synthetic two-leg walking (gaitsym.hardware.synthetic), not a person"}
