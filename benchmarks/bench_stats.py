@@ -70,7 +70,7 @@ def split(study_dir: Path, repeats: int) -> dict[str, float]:
                 control = None
                 if (s.id, t.session) in controls and t.start_ns is not None:
                     ticks, spring = controls[(s.id, t.session)]
-                    control = metrics.controller_phase_frame(ticks, t.start_ns, metrics.spring_torque(spring))
+                    control = study.trial_control(ticks, spring, t.start_ns, res.n_frames / res.point_rate_hz)
                 p, c = by_cond.setdefault(t.condition, ([], []))
                 p.append(metrics.stride_peaks(res, "mocap", control, trial_id=t.rel))
                 c.append(metrics.phase_curves(res, "mocap", control, trial_id=t.rel))

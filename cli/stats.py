@@ -113,6 +113,8 @@ def _metrics_from_study(args: argparse.Namespace):
                                      session_subject=session_subject, progress=bar)
     finally:
         bar.close()
+    for w in result.warnings:
+        sys.stderr.write(f"gaitsym stats: warning: {w}\n")
     return spec, result
 
 

@@ -43,7 +43,7 @@ __all__ = [
     "DETAIL_COLUMNS", "sap", "tap", "si_rom", "si_toa", "hpi", "wrap_phase",
     "circular_mean_phase", "side_average", "controller_phase_frame", "stride_peaks",
     "phase_curves", "condition_metrics", "phase_grid", "mean_cycle", "metrics_table",
-    "spring_torque", "episode_trace", "TRACE_COLUMNS",
+    "spring_torque", "episode_trace", "TRACE_COLUMNS", "STRIDE_RATIO_LIMITS",
 ]
 
 PHASE_SOURCES: tuple[str, ...] = ("mocap", "controller")
@@ -54,11 +54,17 @@ AVERAGING: tuple[str, ...] = ("strides", "rolling")
 condition (default); ``rolling`` = the eq. 15-16 running means over ``n_s`` consecutive
 strides of a trial, then the mean of those running means."""
 
+STRIDE_RATIO_LIMITS = (0.8, 1.25)
+"""In steady walking both legs take the same time per stride. A condition whose median
+healthy / impaired stride duration falls outside these limits has strides cut at spurious
+(or missed) gait events, and its phase-based metrics (TAP, SI_TOA) are not trustworthy:
+gaitsym.study reports it as a warning."""
+
 PHASE_GRID_POINTS = 100
 """Samples per gait cycle of the common phase grid (phase k / 100, k = 0..99)."""
 
 PEAK_COLUMNS: tuple[str, ...] = (
-    "trial", "side", "stride", "start_s", "peak_flexion_deg", "peak_flexion_phase",
+    "trial", "side", "stride", "start_s", "duration_s", "peak_flexion_deg", "peak_flexion_phase",
     "peak_extension_deg", "peak_extension_phase", "rom_deg", "kinetics_usable",
     "peak_flexion_moment_nm_per_kg", "peak_flexion_moment_human_nm_per_kg",
 )
@@ -74,6 +80,7 @@ DETAIL_COLUMNS: tuple[str, ...] = (
     "peak_extension_imp_deg", "peak_flexion_phase_hlth", "peak_flexion_phase_imp",
     "peak_extension_phase_hlth", "peak_extension_phase_imp", "rom_hlth_deg", "rom_imp_deg",
     "strides_hlth", "strides_imp", "kinetic_strides_imp", "cycles_hlth", "cycles_imp",
+    "stride_s_hlth", "stride_s_imp",
 )
 """Keys of :func:`condition_metrics` (the six symmetry metrics, tau_hip and what they are
 made of)."""
@@ -339,7 +346,7 @@ def stride_peaks(trial: Any, phase_source: str = "mocap", control: pd.DataFrame 
                     human[k] = float(np.nanmax(seg))
         rows.append(pd.DataFrame({
             "trial": trial_id, "side": side, "stride": s["stride"].to_numpy(),
-            "start_s": s["start_s"].to_numpy(),
+            "start_s": s["start_s"].to_numpy(), "duration_s": s["duration_s"].to_numpy(dtype=float),
             "peak_flexion_deg": s["peak_flexion_deg"].to_numpy(dtype=float),
             "peak_flexion_phase": pf.astype(float),
             "peak_extension_deg": s["peak_extension_deg"].to_numpy(dtype=float),
@@ -434,7 +441,9 @@ def condition_metrics(peaks: pd.DataFrame, curves: pd.DataFrame, impaired_side: 
     extension per side (eq. 45), SI_ROM (eq. 46); SI_TOA (eq. 47) between the two sides'
     mean cycles on the phase grid. tau_hip is the mean peak hip flexion moment (N m/kg) of
     the impaired side over its kinetics-usable strides (the numerator of eq. 48), and
-    tau_hip_human the same after subtracting the exo torque. Returns :data:`DETAIL_COLUMNS`.
+    tau_hip_human the same after subtracting the exo torque; ``stride_s_*`` the median stride
+    durations of each side (equal on average in steady walking: see
+    :data:`STRIDE_RATIO_LIMITS`). Returns :data:`DETAIL_COLUMNS`.
     """
     if impaired_side not in ("left", "right"):
         raise InputError(f"impaired side {impaired_side!r}: expected left or right")
@@ -448,6 +457,7 @@ def condition_metrics(peaks: pd.DataFrame, curves: pd.DataFrame, impaired_side: 
             avg[(role, f"{q}_phase")] = side_average(p[f"{q}_phase"], p["trial"], averaging=averaging,
                                                      n_s=n_s, phase=True)
         out[f"strides_{role}"] = float(len(p))
+        out[f"stride_s_{role}"] = float(np.median(p["duration_s"])) if len(p) else math.nan
         out[f"cycles_{role}"] = float(curves[curves.side == side].groupby(["trial", "cycle"]).ngroups)
     out["SAP_fle"] = sap(avg[("hlth", "peak_flexion_deg")], avg[("imp", "peak_flexion_deg")])
     out["TAP_fle"] = tap(avg[("hlth", "peak_flexion_phase")], avg[("imp", "peak_flexion_phase")])

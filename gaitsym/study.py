@@ -32,7 +32,7 @@ __all__ = [
     "STUDY_FILE", "SUBJECT_FILE", "PROTOCOL_FILE", "TRIALS_DIR", "TRIAL_SUFFIX",
     "TrialSpec", "SessionSpec", "SubjectSpec", "Study", "SubjectResult", "StudyResult",
     "discover_study", "compute_subject", "compute_study", "values_long", "SessionData",
-    "load_session", "session_landscapes", "with_participation",
+    "load_session", "session_landscapes", "with_participation", "trial_control",
 ]
 
 # --------------------------------------------------------------------------------------------
@@ -346,6 +346,7 @@ class SubjectResult:
     curves: pd.DataFrame  # phase_curves of every trial + condition column
     trials: pd.DataFrame  # one row per trial: where it is and its impaired-side tau_hip
     problems: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -359,6 +360,8 @@ class StudyResult:
     curves: pd.DataFrame
     trials: pd.DataFrame
     session: Any = None  # SessionData of compute_study(session_subject=...)
+    warnings: tuple[str, ...] = ()
+    """Cells computed but suspect (see metrics.STRIDE_RATIO_LIMITS), one line each."""
     options: dict[str, Any] = field(default_factory=dict)
 
     def values(self) -> pd.DataFrame:
@@ -411,6 +414,7 @@ def compute_subject(spec: SubjectSpec, phase_source: str = "mocap", averaging: s
     peaks: dict[str, list[pd.DataFrame]] = {c: [] for c in CONDITIONS}
     curves: dict[str, list[pd.DataFrame]] = {c: [] for c in CONDITIONS}
     trial_rows: list[dict[str, Any]] = []
+    warnings: list[str] = []
     for t in spec.trials:
         label = t.rel if t.window_s is None else f"{t.rel}[{t.window_s[0]:g}-{t.window_s[1]:g} s]"
         try:
@@ -423,13 +427,7 @@ def compute_subject(spec: SubjectSpec, phase_source: str = "mocap", averaging: s
         control = None
         if t.session in controls and t.start_ns is not None:
             ticks, spring = controls[t.session]
-            # the ticks of the trial (+- 2 s), so nothing scales with the session's length
-            t0 = t.start_ns - 2_000_000_000
-            t1 = t.start_ns + int(res.n_frames / res.point_rate_hz * 1e9) + 2_000_000_000
-            stamp = ticks["stamp_ns"].to_numpy()
-            i0, i1 = np.searchsorted(stamp, [t0, t1])
-            control = _m.controller_phase_frame(ticks.iloc[i0:i1], t.start_ns,
-                                                _m.spring_torque(spring) if spring is not None else None)
+            control = trial_control(ticks, spring, t.start_ns, res.n_frames / res.point_rate_hz)
         try:
             pk = _m.stride_peaks(res, phase_source, control, trial_id=label,
                                  body_mass_kg=spec.subject.body_mass_kg)
@@ -472,13 +470,33 @@ def compute_subject(spec: SubjectSpec, phase_source: str = "mocap", averaging: s
                             "needs its strike and foot off on one force plate, no crossover); HPI "
                             "cannot be computed")
         details[cond] = d
+        ratio = d["stride_s_hlth"] / d["stride_s_imp"]
+        lo, hi = _m.STRIDE_RATIO_LIMITS
+        if not lo <= ratio <= hi:
+            warnings.append(
+                f"{where}: median stride {d['stride_s_hlth']:.3f} s healthy vs {d['stride_s_imp']:.3f} s "
+                f"impaired (ratio {ratio:.2f}, expected {lo}-{hi}): gait events split or merged strides; "
+                "TAP and SI_TOA of this condition are not trustworthy (check the events: gaitsym trial "
+                "FILE --json)")
         c = c.copy()
         c.insert(0, "condition", cond)
         c.insert(0, "subject", spec.id)
         c["role"] = np.where(c["side"] == side, "impaired", "healthy")
         all_curves.append(c)
     cur = pd.concat(all_curves, ignore_index=True) if all_curves else pd.DataFrame()
-    return SubjectResult(spec.id, side, details, cur, pd.DataFrame(trial_rows), tuple(problems))
+    return SubjectResult(spec.id, side, details, cur, pd.DataFrame(trial_rows), tuple(problems),
+                         tuple(warnings))
+
+
+def trial_control(ticks: pd.DataFrame, spring: Any, start_ns: int, duration_s: float,
+                  margin_s: float = 2.0) -> pd.DataFrame:
+    """:func:`gaitsym.metrics.controller_phase_frame` of the ticks around one trial (its
+    duration +- ``margin_s``), so the cost does not grow with the session's length."""
+    margin = int(margin_s * 1e9)
+    stamp = ticks["stamp_ns"].to_numpy()
+    i0, i1 = np.searchsorted(stamp, [start_ns - margin, start_ns + int(duration_s * 1e9) + margin])
+    return _m.controller_phase_frame(ticks.iloc[i0:i1], start_ns,
+                                     _m.spring_torque(spring) if spring is not None else None)
 
 
 def _window(res: Any, window_s: tuple[float, float]) -> Any:
@@ -531,6 +549,11 @@ def compute_study(study: Study, phase_source: str = "mocap", *, averaging: str =
     else:
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
+        # imported once here: forked workers inherit the modules instead of importing each
+        import gaitsym.biomech.trial  # noqa: F401
+        import gaitsym.control.config  # noqa: F401
+        import gaitsym.logs  # noqa: F401
+
         with ProcessPoolExecutor(max_workers=min(jobs, total)) as pool:
             futures = {pool.submit(_task, t): i for i, t in enumerate(tasks)}
             done = 0
@@ -554,7 +577,8 @@ def compute_study(study: Study, phase_source: str = "mocap", *, averaging: str =
     trials = pd.concat([r.trials for r in results if r is not None and len(r.trials)], ignore_index=True)
     if session_data is not None:
         session_data = with_participation(session_data, trials)
-    return StudyResult(str(study.root), phase_source, averaging, table, curves, trials, session_data,
+    warns = tuple(w for r in results if r is not None for w in r.warnings)
+    return StudyResult(str(study.root), phase_source, averaging, table, curves, trials, session_data, warns,
                        {"n_s": n_s, "use_logs": use_logs, "phase_grid_points": _m.PHASE_GRID_POINTS})
 
 

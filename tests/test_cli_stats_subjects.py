@@ -100,6 +100,11 @@ def test_cohort_session_figures(tmp_path, capsys):
     out_dir = tmp_path / "out"
     code, out, err = run(capsys, "--subjects", str(COHORT), "--jobs", "2", "--out", str(out_dir), "--quiet")
     assert code == 0, err
+    assert (out_dir / "hip_angles.png").stat().st_size > 0
+    if not list(COHORT.glob("*/sessions/S2.mcap")):
+        # data/cohort ships no session-2 log (data/README.md): the session figures are skipped
+        assert "no session-2 log in the study; session figures skipped" in err
+        return
     for name in ("session_episodes.png", "session_episodes.pdf", "session_episodes.csv",
-                 "bo_landscapes.png", "bo_landscapes.pdf", "hip_angles.png"):
+                 "bo_landscapes.png", "bo_landscapes.pdf"):
         assert (out_dir / name).stat().st_size > 0, name

@@ -127,7 +127,8 @@ def _synthetic_trial(n_strides=8, exo_nm=0.0):
         for k in range(n_strides):
             a, b = a0 + k * per, a0 + (k + 1) * per
             strides.append(dict(stride=len(strides), side=side, start_frame=a, end_frame=b,
-                                start_s=a / RATE, end_s=b / RATE, usable=True, kinetics_usable=True,
+                                start_s=a / RATE, end_s=b / RATE, duration_s=(b - a) / RATE,
+                                usable=True, kinetics_usable=True,
                                 peak_flexion_deg=off + amp, peak_flexion_pct=100 * c,
                                 peak_extension_deg=off - amp, peak_extension_pct=100 * (c - 0.5),
                                 rom_deg=2 * amp,

@@ -185,13 +185,43 @@ def test_cohort_golden_table():
                     "tests/test_study.py::test_cohort_golden_table)")
     want = pd.read_csv(GOLDEN)
     pd.testing.assert_frame_equal(got.reset_index(drop=True), want, check_dtype=False, atol=1e-6)
+    # and Table I as printed (4 rows x 7 metrics, mean +- SD)
+    from gaitsym import stats
+
+    table1 = stats.render_table1(stats.analyze(res.values()).summary, "markdown")
+    golden_t1 = GOLDEN.with_name("cohort_table1.md")
+    if os.environ.get("GAITSYM_UPDATE_GOLDEN"):
+        golden_t1.write_text(table1)
+    assert table1 == golden_t1.read_text()
+    assert len([x for x in table1.splitlines() if x.startswith("| ") and "Experimental" not in x]) == 4
 
 
-def test_cohort_controller_phase_source():
-    res = _cohort_result("controller")
+def test_cohort_controller_phase_source_needs_every_log():
+    """data/cohort ships only SIM01's session-1 log: the controller phase is refused for every
+    other trial, all listed at once."""
+    cohort = _cohort()
+    logged = {(p.parent.parent.name, p.stem) for p in cohort.glob("*/sessions/S*.mcap")}
+    if len(logged) == 10:
+        res = _cohort_result("controller")
+        assert np.isfinite(res.table[list(METRICS)].to_numpy()).all()
+        return
+    with pytest.raises(InputError) as err:
+        S.discover_study(cohort, "controller")
+    lines = str(err.value).splitlines()[1:]
+    assert lines and all("phase source 'controller' needs" in x for x in lines)
+    n_trials = len(list(cohort.glob("*/trials/*/*.c3d")))
+    n_with_log = sum(len(list((cohort / subj / "trials").glob("*/*.c3d")))
+                     for subj, _ in logged) if logged else 0
+    assert len(lines) >= n_trials - n_with_log
+
+
+def test_cohort_stride_warnings_are_the_inconsistent_cells():
+    res = _cohort_result()
     t = res.table
-    assert np.isfinite(t[list(METRICS)].to_numpy()).all()
-    # SAP and SI_ROM come from the same peaks whichever source labels their phase
-    mocap = _cohort_result().table
-    np.testing.assert_allclose(t["SAP_fle"], mocap["SAP_fle"])
-    assert math.isfinite(float(t["HPI_human"].iloc[0]))
+    ratio = t["stride_s_hlth"] / t["stride_s_imp"]
+    bad = t[(ratio < 0.8) | (ratio > 1.25)]
+    assert len(res.warnings) == len(bad)
+    for w, (_, r) in zip(res.warnings, bad.iterrows()):
+        assert f"{r['subject']}/trials/{r['condition']}" in w
+    for w in res.warnings:
+        print(w)
