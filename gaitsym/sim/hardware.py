@@ -16,7 +16,8 @@ Impaired thigh (output side of the exo, q = theta_imp)::
                 strike, -> 0 at toe-off, 0 in mid swing)
     tau_rope  = -k r^2 max(0, theta - theta_slack) (1 - w_stance)   (session 2 only)
 
-Healthy thigh: theta_h = theta_h,d + c w(phase_h) (theta_d - theta)  (step-length coupling).
+Healthy thigh: theta_h = theta_h,d + c w(phase_h) D, D = theta_d - theta at the impaired leg's last
+foot placement (step-length coupling: a shorter impaired step shortens the healthy extension).
 """
 
 from __future__ import annotations
@@ -117,6 +118,7 @@ class SimHardware:
         self._landing = g.landing.tolist()
         self._landing_rate = g.landing_rate.tolist()
         self._landing_dev = 0.0
+        self._deficit = 0.0
         self._places = g.placement_tick.tolist()
         self._next_place = 0
         self._ref: list[float] = [self._imp_d[0]]
@@ -178,6 +180,7 @@ class SimHardware:
         if self._next_place < len(place) and k - 1 >= place[self._next_place]:
             # terminal swing: the foot is placed where the thigh is now (frozen deviation)
             self._landing_dev = self._th - self._imp_d[k - 1]
+            self._deficit = -self._landing_dev  # flexion lost by this step (rad)
             self._next_place += 1
         j = k - 1  # desired values held over the period from tick k-1 to tick k
         dev = self._landing_dev
@@ -216,7 +219,7 @@ class SimHardware:
     def _record(self, k: int, tau_s: float, rope: float, tau_h: float) -> None:
         th = self._th
         self._hip_imp.append(th)
-        self._hip_hlth.append(self._hlth_d[k] + self._coupling * self._couple_w[k] * (self._imp_d[k] - th))
+        self._hip_hlth.append(self._hlth_d[k] + self._coupling * self._couple_w[k] * self._deficit)
         self._tau_exo.append(tau_s)
         self._tau_rope.append(rope)
         self._tau_human.append(tau_h)

@@ -29,6 +29,8 @@ ANKLE_LANDMARKS = ((0.0, 0.0), (0.07, -5.0), (0.45, 10.0), (0.62, -14.0), (0.85,
 N_HARMONICS = 6
 STANCE_END = 0.62
 TERMINAL_SWING = 0.85
+COUPLE_FROM, COUPLE_TO = 0.30, 0.76
+"""Window of the healthy leg's cycle over which the impaired step shortens its extension."""
 PRESWING = 0.45
 """The placement control fades out from terminal stance (45 %) to toe-off: the unloading leg
 is free to be swung forward (by the hip flexors and by the exoskeleton)."""
@@ -158,9 +160,11 @@ def nominal_gait(subject: SubjectParams, n_ticks: int, rng: np.random.Generator)
     hlth_d = off_h + mean + amp_h * (HIP(p_h) - mean)
     imp_vel_d = np.gradient(imp_d, dt)
     imp_acc_d = np.gradient(imp_vel_d, dt)
-    # coupling weight: the healthy leg's stance, peaking at its late stance (p_h ~ 0.45)
+    # coupling weight: a raised cosine over the healthy leg's peak extension (its 30 .. 76 %,
+    # centred on the nominal PHE at 53 %), which follows the impaired leg's foot placement
     ph = np.mod(p_h, 1.0)
-    couple_w = np.where((ph > 0.15) & (ph < 0.75), 0.5 * (1.0 - np.cos(2 * np.pi * (ph - 0.15) / 0.6)), 0.0)
+    couple_w = np.where((ph > COUPLE_FROM) & (ph < COUPLE_TO),
+                        0.5 * (1.0 - np.cos(2 * np.pi * (ph - COUPLE_FROM) / (COUPLE_TO - COUPLE_FROM))), 0.0)
     pi = np.mod(p_i, 1.0)
     stance_w = _window(pi, 0.0, STANCE_END, 0.05)
     control_w = _window(pi, TERMINAL_SWING - 1.0 + 0.05, PRESWING, 0.05, STANCE_END - PRESWING)

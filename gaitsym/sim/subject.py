@@ -138,7 +138,7 @@ def draw_subject(index: int, seed: int) -> SubjectParams:
         rope_stiffness_n_per_m=2800.0,
         rope_moment_arm_m=_trunc(rng, 0.19, 0.01, 0.16, 0.22),
         rope_slack_rad=math.radians(_trunc(rng, 0.0, 1.5, -3.0, 3.0)),
-        coupling=_trunc(rng, 0.4, 0.06, 0.25, 0.55),
+        coupling=_trunc(rng, 0.7, 0.08, 0.5, 0.9),
         imu_noise_rad=math.radians(0.2),
         imu_bias_left_rad=math.radians(_trunc(rng, 0.0, 0.3, -0.8, 0.8)),
         imu_bias_right_rad=math.radians(_trunc(rng, 0.0, 0.3, -0.8, 0.8)),
