@@ -6,7 +6,7 @@ through the real loop and recorder, then measures, in this one run:
 - end-to-end verified replay (decode + controller + compare) as a multiple of real time,
 - the bare decode of the same file (all topics the replay reads) for comparison,
 - peak memory of the replay of a 10-minute and of a 60-minute log (each in a fresh
-  process, ru_maxrss), to show that streaming keeps it flat.
+  process, VmHWM), to show that streaming keeps it flat.
 
 Prints medians of the repeats. Never asserts anything: the machine is shared and noisy.
 """
@@ -22,12 +22,15 @@ import tempfile
 import time
 from pathlib import Path
 
+# Peak RSS from /proc/self/status VmHWM: it belongs to the process's own address space.
+# (getrusage's ru_maxrss is not usable here: with vfork-based subprocess spawning it keeps
+# the parent's peak, which is the recording of the 60-minute log.)
 MEMORY_SNIPPET = """
-import json, resource, sys
+import json, sys
 from gaitsym.replay import replay_log
 r = replay_log(sys.argv[1])
-print(json.dumps({"verdict": r.verdict, "ticks": r.ticks,
-                  "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+hwm = [l for l in open("/proc/self/status") if l.startswith("VmHWM")][0].split()[1]
+print(json.dumps({"verdict": r.verdict, "ticks": r.ticks, "maxrss_mb": int(hwm) / 1024}))
 """
 
 
@@ -88,7 +91,7 @@ def main() -> None:
             path = Path(tmp) / f"mem_{minutes:g}.mcap"
             record(path, minutes)
             out = subprocess.run([sys.executable, "-c", MEMORY_SNIPPET, str(path)], check=True,
-                                 capture_output=True, text=True)
+                                 capture_output=True, text=True, cwd=tmp)
             info = json.loads(out.stdout)
             rows.append((minutes, path.stat().st_size / 1e6, info["maxrss_mb"], info["verdict"]))
             path.unlink()
