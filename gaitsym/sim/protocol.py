@@ -156,6 +156,7 @@ def controller_config(subject: SubjectParams) -> ControllerConfig:
 
 
 def max_ticks(subject: SubjectParams, session: int, config: ControllerConfig) -> int:
+    """Tick budget of a session: its longest possible protocol (HIL to ``max_episodes``) + 15 %."""
     cycles = WARMUP_CYCLES + EPISODES * CYCLES_PER_EPISODE + 5
     if session == 2:
         cycles += (config.hil.max_episodes + HOLD_EPISODES + 1) * CYCLES_PER_EPISODE
@@ -163,6 +164,7 @@ def max_ticks(subject: SubjectParams, session: int, config: ControllerConfig) ->
 
 
 def session_rng(subject: SubjectParams, session: int) -> np.random.Generator:
+    """The random stream of one session (stride times, variability, sensor noise)."""
     return np.random.default_rng([subject.seed, subject.index, session])
 
 
