@@ -168,6 +168,7 @@ def test_pipeline_mocap_phase_closed_form():
     assert d["tau_hip_nm_per_kg"] == pytest.approx(1.1)
     assert math.isnan(d["tau_hip_human_nm_per_kg"])  # no log: no human-only value
     assert d["strides_hlth"] == d["strides_imp"] == 8
+    assert d["stride_s_hlth"] == d["stride_s_imp"] == pytest.approx(T_STRIDE)
 
 
 @pytest.mark.parametrize("shift", [0.0, 0.15, -0.85, 0.4])
