@@ -484,5 +484,8 @@ def save_figures(specs: Sequence[tuple], jobs: int = 1) -> list[Path]:
         return [p for s in specs for p in _render(s)]
     from concurrent.futures import ProcessPoolExecutor
 
+    import matplotlib.backends.backend_agg  # noqa: F401 (imported once; forked workers inherit it)
+    import matplotlib.figure  # noqa: F401
+
     with ProcessPoolExecutor(max_workers=min(jobs, len(specs))) as pool:
         return [p for paths in pool.map(_render, specs) for p in paths]
