@@ -225,3 +225,46 @@ def test_cohort_stride_warnings_are_the_inconsistent_cells():
         assert f"{r['subject']}/trials/{r['condition']}" in w
     for w in res.warnings:
         print(w)
+
+
+# ------------------------------------------------------------------ a session log over episodes
+
+@pytest.fixture(scope="module")
+def synthetic_hil_log(tmp_path_factory):
+    """A 150 s synthetic walking session in mode hil (6 HIL episodes), recorded through the
+    real loop (gaitsym.hardware.synthetic: a waveform, not a person)."""
+    from gaitsym.hardware.synthetic import record_synthetic_session
+
+    path = tmp_path_factory.mktemp("log") / "S2.mcap"
+    record_synthetic_session(path, duration_s=150.0, atomic=True)
+    return path
+
+
+def test_session_trace_and_landscapes_from_a_log(synthetic_hil_log, tmp_path):
+    from gaitsym import plots
+    from gaitsym.biomech.subject import Subject
+    from gaitsym.logs import TOPIC_BO_EPISODE, read_log
+
+    spec = S.SubjectSpec(tmp_path, Subject(id="SYN01", body_mass_kg=60.0, impaired_side="left"), (),
+                         (S.SessionSpec(2, synthetic_hil_log),))
+    sd = S.load_session(spec, 2)
+    bo = read_log(synthetic_hil_log, [TOPIC_BO_EPISODE]).topics[TOPIC_BO_EPISODE].to_pandas()
+    tr = sd.trace
+    # one row per HIL episode (no protocol.json: the ticks' episode numbers), gains = the BO log's
+    assert list(tr["hil_episode"]) == list(range(len(tr)))
+    assert len(tr) >= len(bo)
+    done = tr.iloc[:len(bo)]
+    np.testing.assert_allclose(done["k_theta"], bo["k_theta"])
+    np.testing.assert_allclose(done["k_varphi"], bo["k_varphi"])
+    np.testing.assert_allclose(done["objective"], bo["objective"])
+    # 20 gait cycles per episode (the first also holds the start-up cycles)
+    assert (tr["gait_cycles"].iloc[1:len(bo)] == 20).all() and tr["gait_cycles"].iloc[0] >= 20
+    scapes = S.session_landscapes(sd, [int(bo["episode"].iloc[-1])], grid_points=21)
+    ls = scapes[0]["landscape"]
+    assert ls.mean.shape == (21, 21) and np.all(ls.ei >= 0)
+    assert len(scapes[0]["y"]) == len(bo)
+    paths = plots.save_figures([(tmp_path / "session", "session_figure", (tr,), {}),
+                                (tmp_path / "bo", "landscape_figure", (scapes,), {})], jobs=2)
+    assert [p.name for p in paths] == ["session.png", "session.pdf", "bo.png", "bo.pdf"]
+    with pytest.raises(InputError, match="no BO landscape"):
+        S.session_landscapes(sd, [999])
