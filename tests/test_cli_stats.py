@@ -88,10 +88,7 @@ def test_values_csv_round_trips(capsys, tmp_path):
     assert json.loads((tmp_path / "stats.json").read_text(encoding="utf-8")) == json.loads(out)
 
 
-def test_subjects_mode_is_not_available_yet(capsys, tmp_path):
-    code, out, err = run(capsys, "--subjects", str(tmp_path))
-    assert code == 2 and out == ""
-    assert err.count("\n") == 1 and "--subjects needs the biomechanics layer" in err
+def test_an_input_is_required(capsys):
     code, _, err = run(capsys)
     assert code == 2 and err.count("\n") == 1 and "--values" in err
 
