@@ -45,6 +45,10 @@ COMPARED_FIELDS = tuple(f for f in TICK_FIELDS if f != "t_ns")
 SAMPLE_WINDOW_NS = 2_000_000_000
 """Samples kept behind the oldest pending tick while streaming (consumed samples are newer)."""
 
+BATCH_TICKS = 2500
+"""Ticks replayed per batch (10 s at 250 Hz): amortises the per-batch numpy work while the
+memory held stays bounded (a batch, its samples and one more chunk)."""
+
 
 @dataclass(frozen=True)
 class Divergence:
@@ -351,9 +355,10 @@ def replay_log(
 class _VerifiedReplay:
     """Chunk-by-chunk state of a verified replay: sample buffers, controller, comparison.
 
-    Ticks are run one chunk late, so that samples stamped at a tick's time which landed in
-    the next chunk are there; samples older than SAMPLE_WINDOW_NS behind the pending ticks
-    are dropped, so memory does not grow with the log.
+    Ticks are run at least one chunk late, so that samples stamped at a tick's time which
+    landed in the next chunk are there, in batches of about BATCH_TICKS; samples older than
+    SAMPLE_WINDOW_NS behind the oldest pending tick are dropped, so memory does not grow with
+    the log.
     """
 
     def __init__(self, cfg: ControllerConfig, hip_topic: str, sea_topic: str | None, tick_topic: str,
@@ -365,7 +370,8 @@ class _VerifiedReplay:
         self.comparator = _Comparator()
         self.milestones = _Milestones()
         self.imu, self.enc = _Buffer(), _Buffer()
-        self.pending: np.ndarray | None = None
+        self.pending: np.ndarray | None = None  # ticks of the newest chunk (its samples may continue)
+        self.ready: list[np.ndarray] = []  # ticks whose next chunk has been read
         self.ticks = self.gaps = 0
         self.first_t: int | None = None
         self.last_t: int | None = None
@@ -381,18 +387,25 @@ class _VerifiedReplay:
                 self.out.add_samples(topics.TOPIC_SEA_STATE, chunk[self.sea_topic], ENC_COLUMNS)
         if self.out is not None and bo_logged is not None and len(bo_logged):
             self.out.add_samples(topics.TOPIC_BO_EPISODE, bo_logged, bo_logged.dtype.names)
-        if self.pending is not None:
-            self._process(self.pending)
-        self.pending = chunk.get(self.tick_topic)
         if self.pending is not None and len(self.pending):
-            keep = int(self.pending["stamp_ns"][0]) - SAMPLE_WINDOW_NS
+            self.ready.append(self.pending)
+        self.pending = chunk.get(self.tick_topic)
+        if sum(len(b) for b in self.ready) >= BATCH_TICKS:
+            self._process(np.concatenate(self.ready))
+            self.ready = []
+        oldest = self.ready[0] if self.ready else self.pending
+        if oldest is not None and len(oldest):
+            keep = int(oldest["stamp_ns"][0]) - SAMPLE_WINDOW_NS
             self.imu.trim(keep)
             self.enc.trim(keep)
 
     def finish(self) -> None:
-        if self.pending is not None:
-            self._process(self.pending)
-            self.pending = None
+        if self.pending is not None and len(self.pending):
+            self.ready.append(self.pending)
+        self.pending = None
+        if self.ready:
+            self._process(np.concatenate(self.ready))
+            self.ready = []
 
     def _process(self, tick_block: np.ndarray) -> None:
         names = tick_block.dtype.names
