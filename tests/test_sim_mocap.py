@@ -72,7 +72,10 @@ def test_inverse_dynamics_on_the_file_recovers_the_simulated_net_hip_moment(tria
         ok[:20] = ok[-20:] = False
         rms = np.sqrt(np.mean((measured - ref)[ok] ** 2))
         assert ok.sum() > 0.8 * len(ok)
-        assert rms < 0.12 * np.ptp(ref[ok])
+        # the reference has no spikes: its 1-99 % range is most of its full range
+        spread = np.percentile(ref, 99) - np.percentile(ref, 1)
+        assert np.ptp(ref) < 1.5 * spread and np.ptp(ref) < 4.0  # N m/kg: a walking hip moment
+        assert rms < 0.1 * spread
 
 
 def test_the_rope_is_not_seen_by_the_plates(trial):

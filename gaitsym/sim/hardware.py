@@ -119,6 +119,7 @@ class SimHardware:
         self._landing_rate = g.landing_rate.tolist()
         self._landing_dev = 0.0
         self._deficit = 0.0
+        self._deficit_h = 0.0
         self._places = g.placement_tick.tolist()
         self._next_place = 0
         self._ref: list[float] = [self._imp_d[0]]
@@ -219,7 +220,10 @@ class SimHardware:
     def _record(self, k: int, tau_s: float, rope: float, tau_h: float) -> None:
         th = self._th
         self._hip_imp.append(th)
-        self._hip_hlth.append(self._hlth_d[k] + self._coupling * self._couple_w[k] * self._deficit)
+        w = self._couple_w[k]
+        if w == 0.0:  # the deficit is latched while the window is closed: no step inside it
+            self._deficit_h = self._deficit
+        self._hip_hlth.append(self._hlth_d[k] + self._coupling * w * self._deficit_h)
         self._tau_exo.append(tau_s)
         self._tau_rope.append(rope)
         self._tau_human.append(tau_h)

@@ -29,8 +29,11 @@ ANKLE_LANDMARKS = ((0.0, 0.0), (0.07, -5.0), (0.45, 10.0), (0.62, -14.0), (0.85,
 N_HARMONICS = 6
 STANCE_END = 0.62
 TERMINAL_SWING = 0.85
-COUPLE_FROM, COUPLE_TO = 0.30, 0.76
-"""Window of the healthy leg's cycle over which the impaired step shortens its extension."""
+PLACEMENT_RAMP = 0.05
+"""The placement control ramps in over 5 % of the cycle after TERMINAL_SWING."""
+COUPLE_FROM, COUPLE_TO = 0.35, 0.75
+"""Window of the healthy leg's cycle over which the impaired step shortens its extension. It
+opens after the impaired leg's foot placement (healthy phase ~0.35), whose deficit it uses."""
 PRESWING = 0.45
 """The placement control fades out from terminal stance (45 %) to toe-off: the unloading leg
 is free to be swung forward (by the hip flexors and by the exoskeleton)."""
@@ -160,19 +163,20 @@ def nominal_gait(subject: SubjectParams, n_ticks: int, rng: np.random.Generator)
     hlth_d = off_h + mean + amp_h * (HIP(p_h) - mean)
     imp_vel_d = np.gradient(imp_d, dt)
     imp_acc_d = np.gradient(imp_vel_d, dt)
-    # coupling weight: a raised cosine over the healthy leg's peak extension (its 30 .. 76 %,
-    # centred on the nominal PHE at 53 %), which follows the impaired leg's foot placement
+    # coupling weight: a raised cosine over the healthy leg's peak extension (its 35 .. 75 %,
+    # around the nominal PHE at 53 %), which follows the impaired leg's foot placement
     ph = np.mod(p_h, 1.0)
     couple_w = np.where((ph > COUPLE_FROM) & (ph < COUPLE_TO),
                         0.5 * (1.0 - np.cos(2 * np.pi * (ph - COUPLE_FROM) / (COUPLE_TO - COUPLE_FROM))), 0.0)
     pi = np.mod(p_i, 1.0)
     stance_w = _window(pi, 0.0, STANCE_END, 0.05)
-    control_w = _window(pi, TERMINAL_SWING - 1.0 + 0.05, PRESWING, 0.05, STANCE_END - PRESWING)
+    control_w = _window(pi, TERMINAL_SWING - 1.0 + PLACEMENT_RAMP, PRESWING, PLACEMENT_RAMP, STANCE_END - PRESWING)
     pstride = np.mod(phase, 1.0)
     landing = np.where(pstride < STANCE_END, 0.5 * (1 + np.cos(np.pi * pstride / STANCE_END)),
                        np.where(pstride >= TERMINAL_SWING, 1.0, 0.0))
-    landing_rate = np.gradient(landing, dt)
-    landing_rate[np.abs(np.diff(landing, prepend=landing[0])) > 0.5] = 0.0  # the step at placement
+    # analytic rate (a finite difference would smear the step at placement into a velocity spike)
+    landing_rate = np.where(pstride < STANCE_END, -0.5 * np.pi / STANCE_END * np.sin(np.pi * pstride / STANCE_END),
+                            0.0) * np.gradient(phase, dt)
     placement = np.flatnonzero(np.diff(np.floor(phase - TERMINAL_SWING)) > 0) + 1
     pb = np.mod(phase, 1.0) * N_BINS
     b = np.floor(pb).astype(np.int64)
