@@ -1,4 +1,4 @@
-"""C3D input: the only module of gaitsym that imports ezc3d.
+"""C3D in and out: the only module of gaitsym that imports ezc3d.
 
 :func:`read_c3d` returns a :class:`C3DTrial`: markers in metres (gaps and negative
 residuals as NaN), every point with its label (``POINT:LABELS``, ``LABELS2``, ...), analogs,
@@ -16,6 +16,9 @@ Conventions (checked on the files in ``shared/data/real/c3d``):
   transducer origin is ``centre + R @ ORIGIN``); a test checks them against ezc3d's own
   ``extract_forceplat_data=True``. TYPE 1 and 3 use ezc3d's extraction directly. TYPE 5-7
   are refused.
+
+:func:`write_c3d` writes markers, TYPE-2 force platforms, subject parameters and events
+(the simulator's motion capture), atomically.
 """
 
 from __future__ import annotations
@@ -34,6 +37,8 @@ __all__ = [
     "ForcePlate",
     "GaitEvent",
     "read_c3d",
+    "write_c3d",
+    "plate_rotation",
     "DEFAULT_COP_THRESHOLD_N",
 ]
 
@@ -219,7 +224,7 @@ def _subject_parameters(params: dict) -> dict[str, Any]:
     return subject
 
 
-def _plate_rotation(corners: np.ndarray) -> np.ndarray:
+def plate_rotation(corners: np.ndarray) -> np.ndarray:
     """Plate axes (columns) from CORNERS (4, 3): x = c1 - c2, y = c1 - c4, z = x cross y."""
     x = corners[0] - corners[1]
     y = corners[0] - corners[3]
@@ -233,7 +238,7 @@ def _plate_rotation(corners: np.ndarray) -> np.ndarray:
 def _finish_plate(index: int, ptype: int, force: np.ndarray, w_origin: np.ndarray,
                   corners: np.ndarray, threshold_n: float) -> ForcePlate:
     """COP on the plate surface and free moment from F and the wrench about the origin."""
-    rot = _plate_rotation(corners)
+    rot = plate_rotation(corners)
     centre = corners.mean(axis=0)
     m_centre = w_origin - np.cross(centre, force)
     fl = force @ rot
@@ -312,7 +317,7 @@ def _plates(path: str, params: dict, analogs: np.ndarray, reread,
         f_units = [units[c] if c < len(units) else "N" for c in ch]
         f_scale = _unit_factor(path, f_units[0], _FORCE_TO_N, "force")
         m_scale = _unit_factor(path, f_units[3], _MOMENT_TO_NM, "moment")
-        rot = _plate_rotation(corners)
+        rot = plate_rotation(corners)
         centre = corners.mean(axis=0)
         sensor = centre + rot @ (origin_all[:, i] * plen)
         force = (raw[:, :3] * f_scale) @ rot.T
@@ -437,3 +442,80 @@ def read_c3d(path: str | os.PathLike, *, cop_threshold_n: float = DEFAULT_COP_TH
         subject=_subject_parameters(params), plates=plates, _index=index,
     )
 
+
+
+@dataclass(frozen=True)
+class PlateChannels:
+    """One TYPE-2 force platform to write: its six analog channels (Fx Fy Fz in N, Mx My Mz
+    in N mm, in plate axes about the transducer origin), CORNERS (4, 3) and ORIGIN (3,) in mm."""
+
+    channels: np.ndarray
+    corners_mm: np.ndarray
+    origin_mm: np.ndarray
+
+
+def write_c3d(
+    path: str | os.PathLike,
+    *,
+    point_rate_hz: float,
+    markers_mm: dict[str, np.ndarray],
+    analog_rate_hz: float,
+    plates: list[PlateChannels],
+    subject_name: str,
+    processing: dict[str, float],
+    events: list[tuple[float, str, str]] = (),
+    description: str = "",
+) -> None:
+    """Write a C3D (markers (frames, 3) in mm with residual 0, TYPE-2 plates, SUBJECTS and
+    PROCESSING parameters, events as (time_s, context, label)) through a temporary file."""
+    import ezc3d
+
+    from gaitsym.fileio import atomic_path
+
+    names = list(markers_mm)
+    nf = len(next(iter(markers_mm.values())))
+    c3d = ezc3d.c3d()
+    pts = np.zeros((4, len(names), nf))
+    for i, name in enumerate(names):
+        pts[:3, i, :] = np.asarray(markers_mm[name]).T
+    pts[3] = 0.0  # residual 0: a reconstructed marker
+    c3d["parameters"]["POINT"]["RATE"]["value"] = [point_rate_hz]
+    c3d["parameters"]["POINT"]["LABELS"]["value"] = names
+    c3d["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
+    c3d["data"]["points"] = pts
+    n = plates[0].channels.shape[0]
+    analog = np.zeros((1, 6 * len(plates), n))
+    labels, units, channels = [], [], []
+    for k, plate in enumerate(plates):
+        analog[0, 6 * k:6 * k + 6, :] = plate.channels.T
+        labels += [f"{q}{k + 1}" for q in ("Fx", "Fy", "Fz", "Mx", "My", "Mz")]
+        units += ["N"] * 3 + ["Nmm"] * 3
+        channels.append(list(range(6 * k + 1, 6 * k + 7)))
+    c3d["parameters"]["ANALOG"]["RATE"]["value"] = [analog_rate_hz]
+    c3d["parameters"]["ANALOG"]["LABELS"]["value"] = labels
+    c3d["parameters"]["ANALOG"]["UNITS"]["value"] = units
+    c3d["data"]["analogs"] = analog
+    fp = c3d["parameters"]["FORCE_PLATFORM"]
+    fp["USED"]["value"] = np.array([len(plates)])
+    fp["TYPE"]["value"] = np.array([2] * len(plates))
+    fp["ZERO"]["value"] = np.array([1, 0])
+    fp["CORNERS"]["value"] = np.stack([p.corners_mm.T for p in plates], axis=-1)  # (3, 4, plates)
+    fp["ORIGIN"]["value"] = np.stack([p.origin_mm for p in plates], axis=-1)
+    fp["CHANNEL"]["value"] = np.array(channels).T
+    fp["CAL_MATRIX"]["value"] = np.zeros((6, 6, len(plates)))
+    c3d.add_parameter("SUBJECTS", "NAMES", [subject_name])
+    c3d.add_parameter("SUBJECTS", "USED", [1])
+    for key, value in processing.items():
+        c3d.add_parameter("PROCESSING", key, [float(value)])
+    if description:
+        c3d.add_parameter("TRIAL", "DESCRIPTION", [description])
+    for t, context, label in events:
+        c3d.add_event([int(t // 60), float(t - 60 * (t // 60))], context, label)
+    with atomic_path(Path(path)) as tmp:
+        tmp_c3d = tmp.with_suffix(".c3d")  # ezc3d writes by extension
+        try:
+            c3d.write(str(tmp_c3d))
+            tmp_c3d.replace(tmp)
+        finally:
+            if tmp_c3d.exists():
+                tmp_c3d.unlink()

@@ -40,7 +40,8 @@ from scipy.interpolate import CubicSpline
 from scipy.signal import butter, filtfilt
 
 from gaitsym.biomech import joint_centres as jc
-from gaitsym.biomech.c3d import _plate_rotation
+from gaitsym.biomech import c3d as c3d_io
+from gaitsym.biomech.c3d import PlateChannels, plate_rotation
 from gaitsym.biomech.segments import DEMPSTER
 from gaitsym.sim.human import ANKLE, KNEE, STANCE_END
 from gaitsym.sim.subject import SubjectParams
@@ -262,7 +263,7 @@ def plate_channels(grf: np.ndarray, cop: np.ndarray, index: int) -> np.ndarray:
     """The six TYPE-2 channels (Fx Fy Fz in N, Mx My Mz in N m) of the force the foot's
     ground reaction puts through the plate, in plate axes, about the transducer origin."""
     corners = plate_corners_m(index)
-    rot = _plate_rotation(corners)  # the reader's own convention: x = c1 - c2, y = c1 - c4
+    rot = plate_rotation(corners)  # the reader's own convention: x = c1 - c2, y = c1 - c4
     sensor = corners.mean(axis=0) + rot @ np.array([0.0, 0.0, PLATE_DEPTH_M])
     m_sensor = np.cross(cop - sensor, grf)
     return np.hstack([grf @ rot, m_sensor @ rot])
@@ -270,60 +271,28 @@ def plate_channels(grf: np.ndarray, cop: np.ndarray, index: int) -> np.ndarray:
 
 def write_c3d(path: str | Path, subject: SubjectParams, capture: Capture, rng: np.random.Generator,
               noise: MocapNoise | None = None, description: str = "") -> None:
-    """Write ``capture`` with measurement noise as a C3D file (ezc3d), atomically."""
-    import ezc3d
-
-    from gaitsym.fileio import atomic_path
-
+    """Write ``capture`` with measurement noise as a C3D file (through gaitsym.biomech.c3d)."""
     noise = noise or MocapNoise()
     n = capture.time_s.size
     nf = n // RATIO
-    c3d = ezc3d.c3d()
-    pts = np.zeros((4, len(MARKERS), nf))
-    for i, name in enumerate(MARKERS):
+    markers = {}
+    for name in MARKERS:
         xyz = capture.markers[name][::RATIO][:nf] + rng.normal(0.0, noise.marker_noise_m, (nf, 3))
-        pts[:3, i, :] = xyz.T * 1000.0
-    pts[3] = 0.0  # residual 0: a reconstructed marker
-    c3d["parameters"]["POINT"]["RATE"]["value"] = [POINT_RATE_HZ]
-    c3d["parameters"]["POINT"]["LABELS"]["value"] = list(MARKERS)
-    c3d["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
-    c3d["data"]["points"] = pts
-    labels, units, channels = [], [], []
-    analog = np.zeros((1, 12, n))
+        markers[name] = xyz * 1000.0
+    plates = []
     for k, side in enumerate(("left", "right")):
         grf = np.where(np.isfinite(capture.grf[side]), capture.grf[side], 0.0)
         ch = plate_channels(grf, capture.cop[side], k)
         ch[:, :3] += rng.normal(0.0, noise.force_noise_n, (n, 3))
         ch[:, 3:] += rng.normal(0.0, noise.moment_noise_nm, (n, 3))
         ch[:, 3:] *= 1000.0  # N mm
-        analog[0, 6 * k:6 * k + 6, :] = ch.T
-        labels += [f"{q}{k + 1}" for q in ("Fx", "Fy", "Fz", "Mx", "My", "Mz")]
-        units += ["N"] * 3 + ["Nmm"] * 3
-        channels.append(list(range(6 * k + 1, 6 * k + 7)))
-    c3d["parameters"]["ANALOG"]["RATE"]["value"] = [ANALOG_RATE_HZ]
-    c3d["parameters"]["ANALOG"]["LABELS"]["value"] = labels
-    c3d["parameters"]["ANALOG"]["UNITS"]["value"] = units
-    c3d["data"]["analogs"] = analog
-    corners = np.stack([plate_corners_m(k).T * 1000.0 for k in range(2)], axis=-1)  # (3, 4, 2)
-    fp = c3d["parameters"]["FORCE_PLATFORM"]
-    fp["USED"]["value"] = np.array([2])
-    fp["TYPE"]["value"] = np.array([2, 2])
-    fp["ZERO"]["value"] = np.array([1, 0])
-    fp["CORNERS"]["value"] = corners
-    fp["ORIGIN"]["value"] = np.array([[0.0, 0.0, PLATE_DEPTH_M * 1000.0]] * 2).T
-    fp["CHANNEL"]["value"] = np.array(channels).T
-    fp["CAL_MATRIX"]["value"] = np.zeros((6, 6, 2))
-    c3d.add_parameter("SUBJECTS", "NAMES", [subject.subject_id])
-    c3d.add_parameter("SUBJECTS", "USED", [1])
+        plates.append(PlateChannels(ch, plate_corners_m(k) * 1000.0, np.array([0.0, 0.0, PLATE_DEPTH_M * 1000.0])))
     proc = {"Bodymass": subject.body_mass_kg, "Height": subject.height_m * 1000.0,
             "LLegLength": subject.leg_length_m * 1000.0, "RLegLength": subject.leg_length_m * 1000.0,
             "LKneeWidth": subject.knee_width_m * 1000.0, "RKneeWidth": subject.knee_width_m * 1000.0,
             "LAnkleWidth": subject.ankle_width_m * 1000.0, "RAnkleWidth": subject.ankle_width_m * 1000.0,
             "InterAsisDistance": subject.asis_width_m * 1000.0, "MarkerDiameter": MARKER_RADIUS_M * 2000.0}
-    for k, v in proc.items():
-        c3d.add_parameter("PROCESSING", k, [float(v)])
-    if description:
-        c3d.add_parameter("TRIAL", "DESCRIPTION", [description])
+    events = []
     for side in ("left", "right"):
         ph = capture.phase[side]
         for label, at in (("Foot Strike", 0.0), ("Foot Off", STANCE_END)):
@@ -331,14 +300,7 @@ def write_c3d(path: str | Path, subject: SubjectParams, capture: Capture, rng: n
             for i in crossings:
                 frame = int(round(i / RATIO))
                 if 0 < frame < nf - 1:
-                    t = frame / POINT_RATE_HZ
-                    c3d.add_event([int(t // 60), float(t - 60 * (t // 60))], side.capitalize(), label)
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        tmp_c3d = tmp.with_suffix(".c3d")
-        try:
-            c3d.write(str(tmp_c3d))
-            tmp_c3d.replace(tmp)
-        finally:
-            if tmp_c3d.exists():
-                tmp_c3d.unlink()
+                    events.append((frame / POINT_RATE_HZ, side.capitalize(), label))
+    c3d_io.write_c3d(path, point_rate_hz=POINT_RATE_HZ, markers_mm=markers, analog_rate_hz=ANALOG_RATE_HZ,
+                     plates=plates, subject_name=subject.subject_id, processing=proc, events=events,
+                     description=description)
