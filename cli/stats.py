@@ -123,7 +123,7 @@ def _study_outputs(args, result) -> list:
     by the specs of the study figures (hip angles, one session, landscapes) to render."""
     from pathlib import Path
 
-    from gaitsym import plots, study
+    from gaitsym import study
     from gaitsym.errors import GaitsymError
     from gaitsym.fileio import write_text_atomic
 

@@ -5,7 +5,6 @@ end to end with a golden table."""
 from __future__ import annotations
 
 import json
-import math
 import os
 from pathlib import Path
 

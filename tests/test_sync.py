@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from gaitsym.control.sync import EVENT_MAX, EVENT_MIN, LandmarkDetector, PhaseSync, SyncConfig, wrap_half
+from gaitsym.control.sync import EVENT_MAX, LandmarkDetector, PhaseSync, SyncConfig, wrap_half
 from tests.signals import stamps_ns
 
 

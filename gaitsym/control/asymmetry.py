@@ -24,7 +24,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from gaitsym.control._validate import check_int, check_range, interpreted_class
-from gaitsym.control.sync import wrap_half
 
 PHF = 0
 PHE = 1

@@ -41,7 +41,7 @@ from gaitsym.control.hil import EpisodeResult, HilConfig, HilSchedule
 from gaitsym.control.objective import ObjectiveConfig
 from gaitsym.control.oscillator import AdaptiveOscillator, OscillatorConfig
 from gaitsym.control.sea import SeaConfig, SeaTorqueLoop
-from gaitsym.control.sync import EVENT_MAX, EVENT_MIN, LandmarkDetector, PhaseSync, SyncConfig
+from gaitsym.control.sync import EVENT_MAX, LandmarkDetector, PhaseSync, SyncConfig
 
 MODES = ("zero-impedance", "fixed", "hil")
 SIDES = ("left", "right")

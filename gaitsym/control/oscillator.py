@@ -108,7 +108,6 @@ class AdaptiveOscillator:
         if last is None or t_ns <= last:
             return self.phase
         dt = (t_ns - last) * 1e-9
-        cfg = self.config
         if dt > self._max_dt_s:
             # A gap (lost samples): keep going at the learned frequency, learn nothing
             # from a sample that no longer continues the waveform.
