@@ -107,17 +107,44 @@ def test_hip_moment_matches_plug_in_gait_overground():
 
 
 def test_hip_moment_treadmill_measured_agreement():
-    """gaitalytics treadmill: NOT within the PiG targets. PiG's own stored ground reaction
-    (LGroundReactionForce) differs from the file's plate analogs (e.g. 18-27 N after the
-    plate reads < 10 N at foot off), so PiG ran on forces that are not in the file. This
-    test pins the measured agreement (documented in docs/validation.md) so a regression
-    shows; it does not claim the targets."""
+    """gaitalytics treadmill: NOT within the PiG targets. The file's plate channels are a
+    ~6 Hz low-passed copy of the ground reaction PiG computed with (see the next test and
+    docs/validation.md), so the push-off peaks are not in the file. This test pins the
+    measured agreement so a regression shows; it does not claim the targets."""
     res = _pig_agreement("gaitalytics/treadmill_events.c3d", None)
     for side, (rms, r, peaks, n) in res.items():
         print(f"treadmill {side}: RMS {rms:.3f} N m/kg, r {r:.3f}, peak errors {peaks.round(3)}")
         assert n >= 4
         assert rms <= 0.2 and r >= 0.9
         assert np.all(peaks < 0)  # ours lower at every stride: the force difference at push-off
+
+
+def test_treadmill_plates_are_a_lowpassed_copy_of_the_force_pig_used():
+    """Why the treadmill moments cannot match PiG: (1) the file's plates carry almost no
+    force content above 15 Hz, unlike overground plates; (2) PiG's stored ground reaction,
+    low-passed zero-lag at 6 Hz (2nd order), reproduces the plates within ~1 N in shear,
+    while unfiltered it is 6-8 N away."""
+    from scipy.signal import butter, filtfilt, welch
+
+    def high_share(plate):
+        f, p = welch(plate.force_n[:, 2], 1000.0, nperseg=1024)
+        return p[(f >= 15) & (f < 50)].sum() / p.sum()
+
+    tread = read_c3d(need("gaitalytics/treadmill_events.c3d"))
+    over = read_c3d(need("biomechzoo/HC002D06.c3d"))
+    assert max(high_share(p) for p in tread.plates) < 1e-5
+    assert min(high_share(p) for p in over.plates) > 1e-3
+    mass = tread.subject["Bodymass"]
+    b, a = butter(2, 6.0 / 50.0)
+    pig = tread.point("LGroundReactionForce") * mass  # N/kg -> N, one frame per 10 samples
+    plate = tread.plates[0].force_n[::10][: len(pig)]
+    finite = np.isfinite(pig).all(axis=1)  # PiG leaves the swing frames empty: zero force
+    pig0 = np.where(finite[:, None], pig, 0.0)
+    inner = np.convolve(finite, np.ones(7), "same") == 7  # compare away from the gap edges
+    raw = np.sqrt(np.mean((pig0 - plate)[inner] ** 2, axis=0))
+    low = np.sqrt(np.mean((filtfilt(b, a, pig0, axis=0) - plate)[inner] ** 2, axis=0))
+    assert np.all(low[:2] < 1.0) and low[2] < 5.0, low
+    assert np.all(raw[:2] > 4 * low[:2]), (raw, low)
 
 
 def test_filter_is_zero_lag_with_minus_3db_at_cutoff():
