@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
 
 
@@ -41,11 +40,8 @@ def run(args: argparse.Namespace) -> int:
     overrides = list(args.overrides)
     config = load_config(args.config) if args.config else None
     is_csv = path.suffix.lower() == ".csv"
-    if args.impaired_side:
-        if not is_csv:
-            overrides.append(f"impaired_side={args.impaired_side}")
-        else:
-            overrides.insert(0, f"impaired_side={args.impaired_side}")
+    if args.impaired_side:  # a shorthand: an explicit --set impaired_side=... still wins
+        overrides.insert(0, f"impaired_side={args.impaired_side}")
     if args.out and is_csv:
         raise InputError("--out needs an MCAP log as input (a CSV has no logged ticks to put beside)")
 
@@ -127,6 +123,3 @@ def render_summary(result) -> str:
             lines.append(f"note       {note}")
     return "\n".join(lines)
 
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit("use: gaitsym replay FILE")

@@ -66,6 +66,6 @@ def test_phase_offset_converges_to_the_error_by_the_closed_form_factor():
 
 
 def test_wrap_half():
-    assert wrap_half(0.98) == -0.020000000000000018 or abs(wrap_half(0.98) + 0.02) < 1e-12
+    assert abs(wrap_half(0.98) + 0.02) < 1e-12
     assert wrap_half(-0.5) == -0.5 and wrap_half(0.5) == -0.5
     assert abs(wrap_half(0.25) - 0.25) < 1e-15

@@ -13,7 +13,7 @@ delta_theta has fallen ``hysteresis_rad`` below it (and vice versa for a minimum
 event is stamped with the time and phases of the extremum itself, so the phase error is
 not biased by the confirmation latency; the latency (time from the extremum to the
 confirmation) is reported with every event. For a hip-angle difference of amplitude A
-(rad) and stride frequency f it is about acos(1 - h/A) / (2 pi f) for a sinusoid: ~0.09 s
+(rad) and stride frequency f it is about acos(1 - h/A) / (2 pi f) for a sinusoid: ~0.07 s
 for A = 0.7 rad (40 deg), h = 0.05 rad (3 deg), f = 0.885 Hz.
 
 Synchronisation (eqs. 9-14): at each event the raw AO phase of each leg at the extremum is

@@ -44,14 +44,14 @@ class SensorStreams:
 def _rows_by_seq(seq_log: np.ndarray, wanted: np.ndarray) -> np.ndarray:
     """Row index of each wanted sequence number in the logged stream; -1 if absent,
     -2 for NO_SEQ (the live tick consumed nothing). Sequence numbers need not be sorted."""
-    order = np.argsort(seq_log, kind="stable")
-    sorted_seq = seq_log[order]
-    pos = np.searchsorted(sorted_seq, wanted)
-    pos_c = np.minimum(pos, max(len(sorted_seq) - 1, 0))
-    found = (len(sorted_seq) > 0) & (sorted_seq[pos_c] == wanted) if len(sorted_seq) else np.zeros(len(wanted), bool)
-    rows = np.where(found, order[pos_c] if len(order) else -1, -1)
-    rows = np.where(wanted == NO_SEQ, -2, rows)
-    return rows.astype(np.int64)
+    rows = np.full(len(wanted), -1, dtype=np.int64)
+    if len(seq_log):
+        order = np.argsort(seq_log, kind="stable")
+        pos = np.minimum(np.searchsorted(seq_log[order], wanted), len(order) - 1)
+        found = seq_log[order][pos] == wanted
+        rows[found] = order[pos[found]]
+    rows[wanted == NO_SEQ] = -2
+    return rows
 
 
 def replay_hardware(

@@ -24,7 +24,7 @@ SESSION_INFO = {
     "body_mass_kg": 70.0,
     "seed": 7,
     "mode": "sim",
-    "controller_config_toml": "[assist]\nk_theta = 0.5\nk_varphi = 0.2\n",
+    "controller_config_toml": "k_theta = 0.5\nk_varphi = 0.2\n",
     "notes": "synthetic log for tests and benchmarks",
 }
 
