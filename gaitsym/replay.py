@@ -242,6 +242,17 @@ def _streams(imu: _Buffer, enc: _Buffer) -> SensorStreams:
     )
 
 
+def _merge(topic: str, parts: list[np.ndarray]) -> np.ndarray:
+    """One topic's blocks of a chunk (one per channel) as one array in stamp order."""
+    if len(parts) == 1:
+        return parts[0]
+    if len({p.dtype for p in parts}) > 1:
+        raise InputError(f"topic {topic} is published on channels with different message definitions; "
+                         "replay needs one definition per sensor topic")
+    merged = np.concatenate(parts)
+    return merged[np.argsort(merged["stamp_ns"], kind="stable")]
+
+
 def _chunks(reader: LogReader, wanted: Iterable[str]) -> Iterator[dict[str, np.ndarray]]:
     """Per chunk: {topic: structured array} of the wanted fixed-size topics."""
     current: dict[str, list[np.ndarray]] = {}
@@ -250,12 +261,12 @@ def _chunks(reader: LogReader, wanted: Iterable[str]) -> Iterator[dict[str, np.n
         if block.data is None:
             continue
         if chunk is not None and block.chunk != chunk:
-            yield {t: np.concatenate(v) for t, v in current.items()}
+            yield {t: _merge(t, v) for t, v in current.items()}
             current = {}
         chunk = block.chunk
         current.setdefault(block.topic, []).append(block.data)
     if current:
-        yield {t: np.concatenate(v) for t, v in current.items()}
+        yield {t: _merge(t, v) for t, v in current.items()}
 
 
 def _topic_by_type(reader: LogReader, type_name: str) -> str | None:

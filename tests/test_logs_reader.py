@@ -381,6 +381,55 @@ def test_iter_chunks_groups_topics_per_chunk(recorded):
         assert abs(int(hip[0]) - int(tick[0])) < 5_000_000
 
 
+def _two_channel_file(path, second_text: str | None = None) -> dict[str, np.ndarray]:
+    """HipAngles on /hips from two channels, interleaved in time; the second channel's schema
+    text is ``second_text`` (None: the same definition). Returns the values in time order."""
+    from mcap.writer import Writer
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    from gaitsym.logs import schema
+
+    text = schema.full_definition("gaitsym_msgs/HipAngles")
+    texts = [text, second_text or text]
+    with open(path, "wb") as f:
+        writer = Writer(f)
+        writer.start(profile="ros2")
+        cids = []
+        for i, t in enumerate(texts):
+            sid = writer.register_schema("gaitsym_msgs/msg/HipAngles" if i == 0 or second_text is None
+                                         else "other_msgs/msg/HipAngles", "ros2msg", t.encode())
+            cids.append(writer.register_channel("/hips", "cdr", sid))
+        encoders = [serialize_dynamic("gaitsym_msgs/msg/HipAngles", t)["gaitsym_msgs/msg/HipAngles"] for t in texts]
+        stamps = []
+        for k in range(10):  # channel k % 2 at time 5 k
+            msg = {"stamp_ns": 5 * k, "seq": k, "left_rad": 0.1 * k, "right_rad": -0.1 * k, "quality": 0}
+            writer.add_message(cids[k % 2], 5 * k, encoders[k % 2](msg), 5 * k)
+            stamps.append(5 * k)
+        writer.finish()
+    return {"stamp_ns": np.array(stamps), "left_rad": 0.1 * np.arange(10)}
+
+
+def test_a_topic_on_two_channels_reads_complete_and_in_time_order(tmp_path):
+    path = tmp_path / "two.mcap"
+    expected = _two_channel_file(path)
+    hips = read_log(path).topics["/hips"]
+    assert hips.log_time_ns.tolist() == expected["stamp_ns"].tolist()
+    assert np.allclose(hips.data["left_rad"], expected["left_rad"])
+    with LogReader(path) as reader:  # both channels' blocks of the one chunk, none dropped
+        groups = list(reader.iter_chunks(["/hips"]))
+    assert sorted(int(s) for g in groups for s in g["/hips"].data["stamp_ns"]) == expected["stamp_ns"].tolist()
+
+
+def test_a_topic_on_channels_of_different_types_is_reported_not_merged(tmp_path):
+    path = tmp_path / "mixed.mcap"
+    _two_channel_file(path, "int64 stamp_ns\nfloat32 left_rad\nfloat32 right_rad\nuint8 quality\n")
+    log = read_log(path)
+    assert "/hips" not in log.topics
+    assert "different message types" in log.undecodable["/hips"]
+    with pytest.raises(InputError, match="/hips cannot be decoded"):
+        read_log(path, ["/hips"])
+
+
 @pytest.mark.parametrize("field_byte", [1, 6])  # low and high bytes of the record length
 def test_damaged_chunk_length_resumes_at_the_next_listed_chunk(recorded, tmp_path, field_byte):
     """A flipped length field must not lose the chunks after it when the summary lists them."""

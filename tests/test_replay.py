@@ -74,6 +74,42 @@ def test_counterfactual_parameters_diverge_and_say_so(session, capsys):
     assert "diverged at tick" in text and "counterfactual" in text
 
 
+def _copy_without_ticks(src, dst, hip_channels: int) -> None:
+    """Copy a log without its ControllerTick topic (so it replays open loop), publishing the
+    hip angles round-robin on ``hip_channels`` channels of the same topic (as a foreign writer
+    may)."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    with open(src, "rb") as f_in, open(dst, "wb") as f_out:
+        writer = Writer(f_out, chunk_size=64 * 1024)
+        writer.start(profile="ros2")
+        schemas, channels, n = {}, {}, 0
+        for schema, channel, message in make_reader(f_in).iter_messages(log_time_order=False):
+            if channel.topic == topics.TOPIC_CONTROLLER_TICK:
+                continue
+            if schema.id not in schemas:
+                schemas[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
+            if channel.id not in channels:
+                copies = hip_channels if channel.topic == topics.TOPIC_HIP_ANGLES else 1
+                channels[channel.id] = [writer.register_channel(channel.topic, channel.message_encoding,
+                                                                schemas[schema.id]) for _ in range(copies)]
+            ids = channels[channel.id]
+            n += 1
+            writer.add_message(ids[n % len(ids)], message.log_time, message.data, message.publish_time)
+        writer.finish()
+
+
+def test_hip_angles_split_over_two_channels_replay_the_same(session, tmp_path):
+    """One topic on two channels is merged in time order: the open-loop replay is unchanged."""
+    one, two = tmp_path / "one.mcap", tmp_path / "two.mcap"
+    _copy_without_ticks(session, one, 1)
+    _copy_without_ticks(session, two, 2)
+    a, b = replay_log(one, table_path=tmp_path / "one.csv"), replay_log(two, table_path=tmp_path / "two.csv")
+    assert a.verdict == b.verdict == "open-loop" and a.ticks == b.ticks > 140 * 250
+    assert (tmp_path / "one.csv").read_bytes() == (tmp_path / "two.csv").read_bytes()
+
+
 def test_missing_samples_are_gaps_and_the_replay_goes_on(session, tmp_path):
     target = tmp_path / "gap.mcap"
 

@@ -328,11 +328,13 @@ class LogReader:
 
     def iter_chunks(self, topics: Iterable[str] | None = None) -> Iterator[dict[str, Block]]:
         """Like :meth:`iter_blocks`, grouped: one ``{topic: Block}`` per chunk that holds any
-        of ``topics``. Memory is bounded by one chunk."""
+        of ``topics``. Memory is bounded by one chunk. A topic carried on several channels
+        (a foreign file) has one block per channel in a chunk; each such block starts a new
+        group, so no block is ever dropped."""
         group: dict[str, Block] = {}
         current = None
         for block in self.iter_blocks(topics):
-            if block.chunk != current and group:
+            if group and (block.chunk != current or block.topic in group):
                 yield group
                 group = {}
             current = block.chunk
@@ -974,18 +976,31 @@ def read_log(path: str | os.PathLike, topics: Iterable[str] | None = None) -> Lo
             pieces.setdefault(block.topic, []).append(block)
         channels = tuple(reader.channels[k] for k in sorted(reader.channels))
         damage = reader.damage
+    for topic, blocks in list(pieces.items()):
+        # a topic on several channels (foreign files) merges only if they carry one message type
+        kinds = {(b.schema_name, None if b.data is None else b.data.dtype) for b in blocks}
+        if len(kinds) > 1:
+            del pieces[topic]
+            names = sorted({name for name, _ in kinds})
+            undecodable.setdefault(topic, "published on channels with different message types or "
+                                          f"definitions ({', '.join(names)}); read it with LogReader.iter_blocks")
     for topic in wanted or []:
         if topic in undecodable:
             raise InputError(f"{path}: topic {topic} cannot be decoded: {undecodable[topic]}")
     out: dict[str, TopicData] = {}
     for topic, blocks in pieces.items():
         times = np.concatenate([b.log_time_ns for b in blocks])
+        # blocks come per chunk and channel: with several channels, restore the time order
+        order = (np.argsort(times, kind="stable") if len({b.channel_id for b in blocks}) > 1
+                 else slice(None))
         if blocks[0].data is not None:
-            out[topic] = TopicData(topic, blocks[0].schema_name, times,
-                                   data=np.concatenate([b.data for b in blocks]))
+            out[topic] = TopicData(topic, blocks[0].schema_name, times[order],
+                                   data=np.concatenate([b.data for b in blocks])[order])
         else:
-            out[topic] = TopicData(topic, blocks[0].schema_name, times,
-                                   messages=tuple(m for b in blocks for m in b.messages))
+            messages = [m for b in blocks for m in b.messages]
+            if not isinstance(order, slice):
+                messages = [messages[i] for i in order.tolist()]
+            out[topic] = TopicData(topic, blocks[0].schema_name, times[order], messages=tuple(messages))
     info = None
     session = out.get(_topics.TOPIC_SESSION_INFO)
     if session is not None and session.messages:
