@@ -410,6 +410,39 @@ def landscape_figure(landscapes: Sequence[dict], *, title: str = "",
     return fig
 
 
+def objective_landscape_figure(frame: pd.DataFrame, *, title: str = "",
+                               path_stem: str | os.PathLike[str] | None = None):
+    """O_AAN and its three cost terms over a grid of region A, as measured by
+    :func:`gaitsym.sim.calibration.objective_landscape` (one cell per walked grid point; the
+    star marks the best objective)."""
+    kt = np.sort(frame.k_theta.unique())
+    kv = np.sort(frame.k_varphi.unique())
+    fig = _new_figure(10.0, 7.4)
+    axes = fig.subplots(2, 2).ravel()
+    best = frame.loc[frame.objective.idxmax()]
+    for ax, field, label, cmap in zip(
+            axes, ("objective", "cost_spatial", "cost_temporal", "cost_assistance"),
+            ("objective $O_{AAN}$", "spatial cost $\\gamma_1 \\upsilon(e_\\theta)$",
+             "temporal cost $\\gamma_2 \\upsilon(e_\\varphi)$", "assistance cost $\\gamma_3 F_{mag}$"),
+            ("magma", "viridis", "viridis", "viridis")):
+        z = frame.pivot(index="k_varphi", columns="k_theta", values=field).loc[kv, kt].to_numpy()
+        mesh = ax.pcolormesh(kt, kv, z, shading="nearest", cmap=cmap)
+        bar = fig.colorbar(mesh, ax=ax, fraction=0.046, pad=0.03, format="%.2f")
+        bar.set_label(label, fontsize=8)
+        bar.ax.tick_params(labelsize=7)
+        ax.scatter([best.k_theta], [best.k_varphi], marker="*", s=160, color="#E69F00", edgecolor="black",
+                   linewidth=0.6, zorder=4)
+        ax.set_xlabel("$K_\\theta$ (N m/deg)")
+        ax.set_ylabel("$K_\\varphi$ (-)")
+        ax.set_title(label, fontsize=9)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.subplots_adjust(left=0.08, right=0.95, bottom=0.08, top=0.9, hspace=0.4, wspace=0.4)
+    if path_stem is not None:
+        save_figure(fig, path_stem)
+    return fig
+
+
 # --------------------------------------------------------------------------------------------
 # A replayed session: phase, torque and the BO trace
 # --------------------------------------------------------------------------------------------

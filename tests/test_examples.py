@@ -20,6 +20,7 @@ EXPECTED = {
     "table1_from_cohort.py": (True, ("table1.md", "table1.tex", "metrics.csv", "table1_bars.png",
                                      "table1_bars.pdf", "hip_angles.png")),
     "replay_session.py": (False, ("replay_ticks.parquet", "replay.png", "replay.pdf")),
+    "objective_landscape.py": (False, ("landscape.csv", "landscape.png", "landscape.pdf")),
 }
 
 

@@ -12,17 +12,22 @@ Two independent readings of the same study:
   (eq. 48, peak hip flexion moment of the impaired side over NORMAL's).
 
 Both return one row per subject and condition; :func:`table_one` gives mean and SD over
-subjects next to the paper's values. Nothing here is used by the simulator.
+subjects next to the paper's values. :func:`objective_landscape` walks one simulated subject
+with fixed parameters over a grid of region A and scores each point as the HIL schedule
+scores an episode (docs/simulation.md, "Where the optimum lies"). Nothing here is used by
+the simulator.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from gaitsym.control.controller import FLAG_GAIT_CYCLE
 from gaitsym.sim.protocol import CONDITIONS
 
 PAPER_TABLE_I = {
@@ -51,7 +56,6 @@ def _subjects(study: Path) -> list[Path]:
 
 def controller_table(study: str | Path, eval_cycles: int = 10) -> pd.DataFrame:
     """The controller's symmetry-error estimates per subject and condition (session logs)."""
-    from gaitsym.control.controller import FLAG_GAIT_CYCLE
     from gaitsym.logs import topics
     from gaitsym.logs.reader import read_log
 
@@ -158,4 +162,70 @@ def hil_cycles(study: str | Path) -> pd.DataFrame:
         rows.append({"subject": p["subject"], "cycles": p["hil"]["cycles_s2_2_s2_3"],
                      "stop_reason": p["hil"]["stop_reason"], "k_theta": p["hil"]["optimum_k_theta"],
                      "k_varphi": p["hil"]["optimum_k_varphi"]})
+    return pd.DataFrame(rows)
+
+
+def objective_landscape(subject, k_theta, k_varphi, *, settle_cycles: int = 20, windows: int = 2,
+                        config=None) -> pd.DataFrame:
+    """O_AAN over the grid ``k_theta`` x ``k_varphi`` for one simulated subject.
+
+    Every grid point is a fresh session-2 walk (rope on, the subject's session-2 random
+    stream) in mode ``fixed`` with those parameters: ``settle_cycles`` gait cycles to adapt
+    (the ILC and the human), then ``windows`` consecutive HIL episodes, each scored exactly
+    as the schedule scores one (O_AAN of the mean errors and F_mag over its last
+    ``eval_cycles`` cycles). One row per point: the window means of the errors, F_mag, the
+    three cost terms and the objective, and the objective's SD over the windows (its noise).
+    ``config``: the controller configuration (default: the subject's, as in the study).
+    """
+    from dataclasses import replace
+
+    from gaitsym.control.controller import AANController
+    from gaitsym.control.objective import objective_terms
+    from gaitsym.control.sea import SpringCurve
+    from gaitsym.errors import ConfigError
+    from gaitsym.hardware.base import run
+    from gaitsym.hardware.playback import TickCollector
+    from gaitsym.sim.hardware import SimHardware
+    from gaitsym.sim.human import TICK_NS
+    from gaitsym.sim.protocol import controller_config, session_rng
+
+    if settle_cycles < 0 or windows < 1:
+        raise ConfigError(f"objective_landscape: settle_cycles = {settle_cycles}, windows = {windows}; "
+                          "expected settle_cycles >= 0 and windows >= 1")
+    base = config or controller_config(subject)
+    hil = base.hil
+    cycles = settle_cycles + windows * hil.cycles_per_episode
+    # the controller's gait-cycle count starts after its oscillators lock: walk 15 % + 5 cycles more
+    n_ticks = int(math.ceil((cycles * 1.15 + 5) * subject.stride_time_s / (TICK_NS * 1e-9)))
+    rows = []
+    for kt in k_theta:
+        for kv in k_varphi:
+            cfg = replace(base, mode="fixed", k_theta=float(kt), k_varphi=float(kv))
+            ctl = AANController(cfg)
+            spring = SpringCurve(cfg.sea.spring_alpha_rad, cfg.sea.spring_torque_nm)
+            hw = SimHardware(subject, spring, n_ticks, session_rng(subject, 2), rope=True)
+            rec = TickCollector()
+            run(ctl, hw, rec)
+            # per completed gait cycle: what the HIL schedule scores
+            per_cycle = [(t.e_theta_fle_deg, t.e_varphi_fle, t.f_mag_nm) for t in rec.rows
+                         if t.flags & FLAG_GAIT_CYCLE]
+            done = np.array(per_cycle[-windows * hil.cycles_per_episode:])
+            if len(done) < windows * hil.cycles_per_episode:
+                raise ConfigError(f"objective_landscape: {subject.subject_id} completed {len(per_cycle)} gait "
+                                  f"cycles in {n_ticks} ticks; expected {cycles}")
+            scores = []
+            for w in range(windows):
+                ep = done[w * hil.cycles_per_episode:(w + 1) * hil.cycles_per_episode][-hil.eval_cycles:]
+                m = ep.mean(axis=0)
+                scores.append((m, objective_terms(float(m[0]), float(m[1]), float(m[2]), cfg.objective)))
+            means = np.mean([m for m, _ in scores], axis=0)
+            objs = [t.objective for _, t in scores]
+            rows.append({"k_theta": float(kt), "k_varphi": float(kv),
+                         "e_theta_fle_deg": float(means[0]), "e_varphi_fle": float(means[1]),
+                         "f_mag_nm": float(means[2]),
+                         "cost_spatial": float(np.mean([t.spatial for _, t in scores])),
+                         "cost_temporal": float(np.mean([t.temporal for _, t in scores])),
+                         "cost_assistance": float(np.mean([t.assistance for _, t in scores])),
+                         "objective": float(np.mean(objs)),
+                         "objective_sd": float(np.std(objs, ddof=1)) if windows > 1 else float("nan")})
     return pd.DataFrame(rows)
