@@ -77,6 +77,7 @@ def _inputs():
 
 
 RUNS = ("hil-10min", "fixed-3min-dropouts")
+NUMPY_TICKS = 5000
 
 
 @pytest.fixture(scope="module")
@@ -115,6 +116,16 @@ def _worker(in_path: str, out_path: str) -> None:
             for field, col in zip(TickOutput._fields, zip(*rows)):
                 arrays[f"{name}/{field}"] = np.array(col)
             arrays[f"{name}/episodes"] = np.array([ctl.hil.episode])
+        # the same ticks fed as numpy scalars (int64 stamps, float32 / float64 angles), as an
+        # analysis script iterating over arrays does, and as Python scalars: equal outputs
+        overrides = f[f"{RUNS[0]}/overrides"].tolist()
+        columns = [f[f"{RUNS[0]}/arg{i}"][:NUMPY_TICKS] for i in range(7)]
+        columns[1] = columns[1].astype(np.float32)
+        for name, cols in (("numpy-scalars", columns), ("python-scalars", [c.tolist() for c in columns])):
+            ctl = AANController(with_overrides(ControllerConfig(), overrides))
+            rows = [ctl.step(*args) for args in zip(*cols)]
+            for field, col in zip(TickOutput._fields, zip(*rows)):
+                arrays[f"{name}/{field}"] = np.array(col)
         arrays.update(_edge_cases(f["edge/x"].tolist()))
     arrays["module"] = np.array([controller_module.__file__])
     np.savez(out_path, **arrays)
@@ -274,7 +285,7 @@ def test_compiled_outputs_are_bit_identical_to_pure_python(compiled_dir, inputs_
     assert str(pure["module"][0]).endswith("controller.py"), pure["module"]
     assert not str(compiled["module"][0]).endswith(".py"), f"not compiled: {compiled['module'][0]}"
     assert set(pure) == set(compiled)
-    for name in (*RUNS, "edge"):
+    for name in (*RUNS, "edge", "numpy-scalars"):
         for key in sorted(k for k in pure if k.startswith(name + "/")):
             a, b = pure[key], compiled[key]
             assert a.dtype == b.dtype, f"{key}: dtype {a.dtype} (pure) vs {b.dtype} (compiled)"
@@ -282,6 +293,10 @@ def test_compiled_outputs_are_bit_identical_to_pure_python(compiled_dir, inputs_
             bad = np.flatnonzero(~same.all(axis=1))
             assert bad.size == 0, f"{key}: first difference at tick {bad[0]}: {a[bad[0]]!r} vs {b[bad[0]]!r}"
         assert _digest(pure, name) == _digest(compiled, name)
+    # numpy scalars in, the same bits out as Python scalars (in both builds)
+    for build in (pure, compiled):
+        for field in ("phi_left", "varphi_right", "tau_m_nm", "t_ns", "flags"):
+            assert build[f"numpy-scalars/{field}"].tobytes() == build[f"python-scalars/{field}"].tobytes(), field
     # the long run really exercised the optimiser, the hard one the fault paths
     assert pure["hil-10min/episodes"][0] >= 10
     flags = pure["fixed-3min-dropouts/flags"]

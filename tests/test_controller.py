@@ -109,6 +109,13 @@ def test_stale_samples_count_as_missing():
     assert out.tau_m_nm == 0.0 and out.tau_d_nm == 0.0
 
 
+@pytest.mark.parametrize("args, name", [((1.5, 0.1, -0.1, 0), "t_ns"), ((0, "left", -0.1, 0), "hip_left_rad"),
+                                        ((0, 0.1, -0.1, 0, None), "theta_rad"), ((0, 0.1, -0.1, 0.0), "imu_t_ns")])
+def test_a_wrongly_typed_argument_is_a_type_error_naming_it(args, name):
+    with pytest.raises(TypeError, match=f"AANController.step: {name} = "):
+        AANController().step(*args)
+
+
 def test_bit_identical_outputs_run_after_run():
     """A long noisy input (10 simulated minutes, HIL mode): identical bytes twice."""
     rng = np.random.default_rng(11)

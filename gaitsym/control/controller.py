@@ -30,8 +30,9 @@ loop: estimation waits for the next sample and the torque follows the current ph
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, SupportsFloat, SupportsIndex
 
 from gaitsym.control._validate import check_choice, check_range, interpreted_class
 from gaitsym.control.assist import AssistConfig, AssistiveTorque
@@ -131,6 +132,16 @@ class TickOutput(NamedTuple):
     """Index of the mode in MODES (0 zero-impedance, 1 fixed, 2 hil)."""
 
 
+def _check_step_types(**values: object) -> None:
+    """Name the argument of :meth:`AANController.step` that has the wrong type (TypeError)."""
+    for name, value in values.items():
+        try:
+            operator.index(value) if name.endswith("_ns") else float(value)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            kind = "an integer number of nanoseconds" if name.endswith("_ns") else "a real number (radians)"
+            raise TypeError(f"AANController.step: {name} = {value!r} ({type(value).__name__}) must be {kind}") from None
+
+
 class AANController:
     """The complete AAN controller. Deterministic: same samples, same outputs, bit for bit."""
 
@@ -181,15 +192,30 @@ class AANController:
 
     def step(
         self,
-        t_ns: int,
-        hip_left_rad: float,
-        hip_right_rad: float,
-        imu_t_ns: int,
-        theta_rad: float = math.nan,
-        q_rad: float = math.nan,
-        enc_t_ns: int = 0,
+        t_ns: SupportsIndex,
+        hip_left_rad: SupportsFloat,
+        hip_right_rad: SupportsFloat,
+        imu_t_ns: SupportsIndex,
+        theta_rad: SupportsFloat = math.nan,
+        q_rad: SupportsFloat = math.nan,
+        enc_t_ns: SupportsIndex = 0,
     ) -> TickOutput:
-        """One control tick at time ``t_ns`` on the latest samples (stamps in integer ns)."""
+        """One control tick at time ``t_ns`` on the latest samples.
+
+        Stamps are integer nanoseconds: Python or numpy integers (a float stamp is a
+        TypeError, never silently truncated). Angles are radians, any real number (numpy
+        scalars included); NaN means "no valid sample".
+        """
+        try:
+            return self._step(operator.index(t_ns), float(hip_left_rad), float(hip_right_rad),
+                              operator.index(imu_t_ns), float(theta_rad), float(q_rad), operator.index(enc_t_ns))
+        except (TypeError, ValueError):
+            _check_step_types(t_ns=t_ns, imu_t_ns=imu_t_ns, enc_t_ns=enc_t_ns, hip_left_rad=hip_left_rad,
+                              hip_right_rad=hip_right_rad, theta_rad=theta_rad, q_rad=q_rad)
+            raise
+
+    def _step(self, t_ns: int, hip_left_rad: float, hip_right_rad: float, imu_t_ns: int,
+              theta_rad: float, q_rad: float, enc_t_ns: int) -> TickOutput:
         flags = 0
         left_is_imp = self._left_is_imp
         max_age = self._max_age_ns
