@@ -15,7 +15,7 @@ from gaitsym.biomech.trial import CURVE_COLUMNS, analyse_trial
 from gaitsym.errors import InputError
 
 from tests.test_biomech_data import need
-MARKERSETS = Path(__file__).resolve().parents[1] / "gaitsym" / "biomech" / "markersets"
+MARKERSETS = Path(__file__).resolve().parents[1] / "gaitsym" / "biomech" / "marker_set_files"
 
 
 

@@ -54,7 +54,7 @@ PLUG_IN_GAIT = MarkerSet("Plug-in Gait lower body", {p: p for p in POINT_NAMES},
 
 def shipped_marker_sets() -> dict[str, Path]:
     """The mapping files shipped with gaitsym (name -> path), e.g. ``helen_hayes``."""
-    folder = Path(__file__).resolve().with_name("markersets")
+    folder = Path(__file__).resolve().with_name("marker_set_files")
     return {p.stem: p for p in sorted(folder.glob("*.toml"))}
 
 
