@@ -76,8 +76,16 @@ def test_force_events_follow_the_hysteresis_thresholds(treadmill):
 def test_zeni_events_track_vicon_within_a_few_frames(treadmill):
     trial, model, _ = treadmill
     kin = kinematic_events(model)
-    for side, kind, frame in _vicon(trial):
+    vicon = list(_vicon(trial))
+    for side, kind, frame in vicon:
         assert np.min(np.abs(kin[side][kind] - frame)) <= 4
+    # and no extra ones (a second heel maximum would be a false strike) where Vicon marked events
+    lo, hi = min(f for *_, f in vicon) - 10, max(f for *_, f in vicon) + 10
+    for side in kin:
+        for kind, frames in kin[side].items():
+            ref = np.array([f for s, k, f in vicon if (s, k) == (side, kind)])
+            for f in frames[(frames >= lo) & (frames <= hi)]:
+                assert np.min(np.abs(ref - f)) <= 4, (side, kind, int(f))
 
 
 def test_overground_plate_events():
