@@ -110,6 +110,16 @@ def test_hip_angles_split_over_two_channels_replay_the_same(session, tmp_path):
     assert (tmp_path / "one.csv").read_bytes() == (tmp_path / "two.csv").read_bytes()
 
 
+def test_a_sensor_topic_with_two_definitions_is_a_one_line_error(tmp_path, capsys):
+    from tests.test_logs_reader import _two_channel_file
+
+    path = tmp_path / "mixed.mcap"
+    _two_channel_file(path, "int64 stamp_ns\nfloat32 left_rad\nfloat32 right_rad\nuint8 quality\n")
+    assert main(["replay", str(path), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "different message definitions" in err and len(err.splitlines()) == 1
+
+
 def test_missing_samples_are_gaps_and_the_replay_goes_on(session, tmp_path):
     target = tmp_path / "gap.mcap"
 

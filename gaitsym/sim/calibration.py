@@ -181,13 +181,11 @@ def objective_landscape(subject, k_theta, k_varphi, *, settle_cycles: int = 20, 
 
     from gaitsym.control.controller import AANController
     from gaitsym.control.objective import objective_terms
-    from gaitsym.control.sea import SpringCurve
     from gaitsym.errors import ConfigError
     from gaitsym.hardware.base import run
     from gaitsym.hardware.playback import TickCollector
-    from gaitsym.sim.hardware import SimHardware
     from gaitsym.sim.human import TICK_NS
-    from gaitsym.sim.protocol import controller_config, session_rng
+    from gaitsym.sim.protocol import controller_config, session_hardware
 
     if settle_cycles < 0 or windows < 1:
         raise ConfigError(f"objective_landscape: settle_cycles = {settle_cycles}, windows = {windows}; "
@@ -201,11 +199,8 @@ def objective_landscape(subject, k_theta, k_varphi, *, settle_cycles: int = 20, 
     for kt in k_theta:
         for kv in k_varphi:
             cfg = replace(base, mode="fixed", k_theta=float(kt), k_varphi=float(kv))
-            ctl = AANController(cfg)
-            spring = SpringCurve(cfg.sea.spring_alpha_rad, cfg.sea.spring_torque_nm)
-            hw = SimHardware(subject, spring, n_ticks, session_rng(subject, 2), rope=True)
             rec = TickCollector()
-            run(ctl, hw, rec)
+            run(AANController(cfg), session_hardware(subject, 2, cfg, n_ticks), rec)
             # per completed gait cycle: what the HIL schedule scores
             per_cycle = [(t.e_theta_fle_deg, t.e_varphi_fle, t.f_mag_nm) for t in rec.rows
                          if t.flags & FLAG_GAIT_CYCLE]

@@ -168,6 +168,15 @@ def session_rng(subject: SubjectParams, session: int) -> np.random.Generator:
     return np.random.default_rng([subject.seed, subject.index, session])
 
 
+def session_hardware(subject: SubjectParams, session: int, config: ControllerConfig, n_ticks: int,
+                     operator: Operator | None = None) -> SimHardware:
+    """The simulated world of session 1 or 2 (the rope is on in session 2), for ``n_ticks``
+    ticks, with the session's random stream and the controller's spring curve."""
+    spring = SpringCurve(config.sea.spring_alpha_rad, config.sea.spring_torque_nm)
+    return SimHardware(subject, spring, n_ticks, session_rng(subject, session), rope=session == 2,
+                       operator=operator)
+
+
 def run_session(subject: SubjectParams, session: int, path: str | Path, config: ControllerConfig | None = None,
                 **recorder_options) -> SessionResult:
     """Simulate and record session 1 or 2 of ``subject`` into the MCAP log ``path``."""
@@ -175,10 +184,8 @@ def run_session(subject: SubjectParams, session: int, path: str | Path, config: 
         raise ValueError("session must be 1 or 2")
     cfg = config or controller_config(subject)
     ctl = AANController(cfg)
-    spring = SpringCurve(cfg.sea.spring_alpha_rad, cfg.sea.spring_torque_nm)
     operator = Operator(ctl, session)
-    hw = SimHardware(subject, spring, max_ticks(subject, session, cfg), session_rng(subject, session),
-                     rope=session == 2, operator=operator)
+    hw = session_hardware(subject, session, cfg, max_ticks(subject, session, cfg), operator)
     info = {
         "session_id": f"{subject.subject_id}-S{session}",
         "subject": subject.subject_id,
