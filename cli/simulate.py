@@ -1,7 +1,8 @@
 """``gaitsym simulate --subjects N --seed S --out DIR``: a complete simulated study.
 
 Per subject a folder (docs/study-layout.md): subject.toml, the two session logs recorded
-through the real control loop, C3D motion capture + force plates per condition.
+through the real control loop, C3D motion capture + force plates per condition. ``--set`` and
+``--config`` change the controller every subject walks with (to try a change before a trial).
 """
 
 from __future__ import annotations
@@ -21,13 +22,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--logs", choices=("all", "first", "first-s1", "none"), default="all",
                         help="session logs to keep: all subjects' (default), the first subject's, the first "
                              "subject's session 1 only, none")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="change a controller parameter for every subject, e.g. hil.cycles_per_episode=10 "
+                             "(repeatable)")
+    parser.add_argument("--config", metavar="FILE.toml",
+                        help="controller configuration every subject walks with (default: the defaults)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
 def run(args: argparse.Namespace) -> int:
-    from gaitsym.sim.study import StudyOptions, simulate_study
+    from gaitsym.sim.study import StudyOptions, load_study_controller, simulate_study
 
-    options = StudyOptions(subjects=args.subjects, seed=args.seed, trial_cycles=args.trial_cycles, logs=args.logs)
+    controller = None
+    if args.config or args.overrides:
+        controller, ignored = load_study_controller(args.config, args.overrides)
+        if ignored:
+            print(f"gaitsym simulate: {args.config} sets {', '.join(ignored)}; ignored (the simulator sets them "
+                  "per subject and protocol)", file=sys.stderr)
+    options = StudyOptions(subjects=args.subjects, seed=args.seed, trial_cycles=args.trial_cycles, logs=args.logs,
+                           controller=controller)
 
     def progress(msg: str) -> None:
         if not args.quiet:

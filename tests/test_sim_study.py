@@ -107,3 +107,57 @@ def test_an_interrupted_run_leaves_nothing_that_looks_complete(tmp_path, monkeyp
 def test_options_validate_themselves():
     with pytest.raises(InputError, match="--logs"):
         StudyOptions(subjects=1, seed=1, logs="some")
+
+
+def test_a_controller_change_reaches_every_subject_is_recorded_and_reproduces(tmp_path, capsys):
+    """--set changes the controller of the study: the protocol follows the changed episode
+    length, the log carries the changed configuration (and replays with it), controller.toml
+    records it, and --config controller.toml reproduces the study byte for byte."""
+    from gaitsym.control.config import from_toml
+    from gaitsym.logs.reader import LogReader
+    from gaitsym.replay import replay_log
+
+    args = ["simulate", "--subjects", "1", "--seed", "5", "--trial-cycles", "3", "--logs", "first-s1", "--quiet"]
+    first = tmp_path / "short"
+    assert main(args + ["--set", "hil.cycles_per_episode=10", "--out", str(first)]) == 0
+    hil_cycles = int(capsys.readouterr().out.split("HIL optimisation ")[1].split()[0])
+    study = tomllib.loads((first / "study.toml").read_text())
+    recorded = from_toml((first / study["controller"]).read_text())
+    assert recorded.hil.cycles_per_episode == 10
+    protocol = json.loads((first / "SIM01" / "protocol.json").read_text())
+    s2_2_3 = [e for e in protocol["episodes"] if e["protocol_phase"] in ("S2-2", "S2-3")]
+    assert hil_cycles == protocol["hil"]["cycles_s2_2_s2_3"] == 10 * len(s2_2_3)
+    # an episode is 10 of the subject's strides (1.0-1.3 s each), not the default 20
+    normal = [(e["end_ns"] - e["start_ns"]) * 1e-9 for e in protocol["episodes"] if e["condition"] == "NORMAL"]
+    assert len(normal) == 5 and all(9.0 < d < 14.0 for d in normal)
+    log = first / "SIM01" / "sessions" / "S1.mcap"
+    with LogReader(log) as reader:
+        logged = from_toml(reader.read_session_info()["controller_config_toml"])
+    side = tomllib.loads((first / "SIM01" / "subject.toml").read_text())["impaired_side"]
+    assert logged.hil.cycles_per_episode == 10 and logged.impaired_side == side
+    assert replay_log(log).verdict == "match"
+    again = tmp_path / "again"
+    assert main(args + ["--config", str(first / study["controller"]), "--out", str(again)]) == 0
+    assert digests(again) == digests(first)
+
+
+@pytest.mark.parametrize("key", ["impaired_side=right", "mode=fixed", "hil.seed=3"])
+def test_settings_the_simulator_owns_are_refused(tmp_path, capsys, key):
+    out = tmp_path / "x"
+    assert main(["simulate", "--subjects", "1", "--seed", "1", "--set", key, "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert key.split("=")[0] in err and "not a setting of a simulated study" in err and "\n" not in err
+    assert not out.exists()
+
+
+def test_a_config_file_with_per_subject_settings_is_used_without_them(tmp_path):
+    from gaitsym.sim.study import load_study_controller
+
+    f = tmp_path / "c.toml"
+    f.write_text('mode = "fixed"\nimpaired_side = "right"\n[oscillator]\npsi = 12.0\n')
+    config, ignored = load_study_controller(f, ["sync.k_phi=8"])
+    assert config.oscillator.psi == 12.0 and config.sync.k_phi == 8.0
+    assert ignored == ["impaired_side", "mode"]
+    with pytest.raises(InputError, match="trial-cycles 15"):
+        StudyOptions(subjects=1, seed=1, trial_cycles=15, controller=load_study_controller(
+            None, ["hil.cycles_per_episode=12"])[0])

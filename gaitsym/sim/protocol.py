@@ -24,7 +24,6 @@ from pathlib import Path
 import numpy as np
 
 from gaitsym.control.controller import AANController, ControllerConfig
-from gaitsym.control.hil import HilConfig
 from gaitsym.control.sea import SpringCurve
 from gaitsym.hardware.recording import record_session
 from gaitsym.sim.hardware import START_NS, SimHardware
@@ -34,6 +33,7 @@ from gaitsym.sim.subject import SubjectParams
 WARMUP_CYCLES = 10
 """Gait cycles walked before the first episode of a sub-session (not part of any condition)."""
 CYCLES_PER_EPISODE = 20
+"""The paper's episode length; the protocol follows the controller's ``hil.cycles_per_episode``."""
 EPISODES = 5
 HOLD_EPISODES = 5
 
@@ -84,6 +84,7 @@ class Operator:
         self._n = 0
         self._converged_at: int | None = None
         self._pending: str | None = None
+        self._cycles = controller.config.hil.cycles_per_episode
         self._bo: list[tuple[int, int, int]] = []  # S2-3 episodes (hil index, start, end)
 
     def _close(self, k: int, phase: str, condition: str, hil_ep: int = -1) -> None:
@@ -100,7 +101,7 @@ class Operator:
                 done = gc - WARMUP_CYCLES
                 if done == 0:
                     self._start = k
-                elif done > 0 and done % CYCLES_PER_EPISODE == 0:
+                elif done > 0 and done % self._cycles == 0:
                     self._close(k, self._phase, "NORMAL" if self.session == 1 else "IMPAIRED")
                     if self._n == EPISODES:
                         if self.session == 1:
@@ -142,24 +143,33 @@ class SessionResult:
     true_state: dict[str, np.ndarray]
     hil_history: list = field(default_factory=list)
     stop_reason: str = ""
+    cycles_per_episode: int = CYCLES_PER_EPISODE
 
     @property
     def hil_cycles(self) -> int:
         """Gait cycles of S2-2 + S2-3 (the paper's optimisation duration)."""
-        return sum(CYCLES_PER_EPISODE for e in self.episodes if e.protocol_phase in ("S2-2", "S2-3"))
+        return sum(self.cycles_per_episode for e in self.episodes if e.protocol_phase in ("S2-2", "S2-3"))
 
 
-def controller_config(subject: SubjectParams) -> ControllerConfig:
-    """The controller as configured for this subject (HIL seed from the study seed)."""
-    return ControllerConfig(impaired_side=subject.impaired_side, mode="zero-impedance",
-                            hil=HilConfig(seed=(subject.seed * 1009 + subject.index) % (2**31)))
+PROTOCOL_KEYS = ("impaired_side", "mode", "hil.seed")
+"""Controller settings the simulator makes itself: the subject's impaired side, the mode (the
+protocol commands it) and the HIL seed (derived per subject from the study seed)."""
+
+
+def controller_config(subject: SubjectParams, base: ControllerConfig | None = None) -> ControllerConfig:
+    """The controller of ``subject``: ``base`` (default: the defaults) with the subject's impaired
+    side, mode zero-impedance (the operator commands the rest) and the subject's HIL seed."""
+    base = base or ControllerConfig()
+    return replace(base, impaired_side=subject.impaired_side, mode="zero-impedance",
+                   hil=replace(base.hil, seed=(subject.seed * 1009 + subject.index) % (2**31)))
 
 
 def max_ticks(subject: SubjectParams, session: int, config: ControllerConfig) -> int:
     """Tick budget of a session: its longest possible protocol (HIL to ``max_episodes``) + 15 %."""
-    cycles = WARMUP_CYCLES + EPISODES * CYCLES_PER_EPISODE + 5
+    per_episode = config.hil.cycles_per_episode
+    cycles = WARMUP_CYCLES + EPISODES * per_episode + 5
     if session == 2:
-        cycles += (config.hil.max_episodes + HOLD_EPISODES + 1) * CYCLES_PER_EPISODE
+        cycles += (config.hil.max_episodes + HOLD_EPISODES + 1) * per_episode
     return int(math.ceil(cycles * subject.stride_time_s * 1.15 / (TICK_NS * 1e-9)))
 
 
@@ -195,7 +205,7 @@ def run_session(subject: SubjectParams, session: int, path: str | Path, config: 
         "seed": subject.seed,
         "mode": "sim",
         "notes": (f"gaitsym simulate: subject {subject.subject_id} (index {subject.index}) of the study seeded "
-                  f"{subject.seed}; warm-up {WARMUP_CYCLES} gait cycles, episodes of {CYCLES_PER_EPISODE} "
+                  f"{subject.seed}; warm-up {WARMUP_CYCLES} gait cycles, episodes of {cfg.hil.cycles_per_episode} "
                   "cycles; episode boundaries in the subject folder's protocol.json"),
     }
     summary = record_session(ctl, hw, path, info, **recorder_options)
@@ -205,4 +215,5 @@ def run_session(subject: SubjectParams, session: int, path: str | Path, config: 
         raise InputError(f"{subject.subject_id} session {session}: the protocol did not complete within "
                          f"{hw.max_ticks} ticks (gait cycles {ctl.gait_cycle}); this is a simulator bug, please report")
     return SessionResult(session, Path(path), summary.ticks, operator.episodes, hw.true_state(),
-                         list(ctl.hil.history), getattr(ctl.hil, "_stop_reason", "") or "")
+                         list(ctl.hil.history), getattr(ctl.hil, "_stop_reason", "") or "",
+                         cfg.hil.cycles_per_episode)

@@ -11,21 +11,27 @@ import json
 import math
 import os
 import shutil
+import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import tomli_w
 
 import gaitsym
+from gaitsym.control.config import config_to_dict
+from gaitsym.control.controller import ControllerConfig
 from gaitsym.errors import InputError
 from gaitsym.fileio import write_text_atomic
 from gaitsym.sim.mocap import POINT_RATE_HZ, MocapNoise, simulate_capture, write_c3d
-from gaitsym.sim.protocol import CONDITIONS, SessionResult, run_session
+from gaitsym.sim.protocol import CONDITIONS, PROTOCOL_KEYS, SessionResult, controller_config, run_session
 from gaitsym.sim.subject import SubjectParams, draw_subjects
 
 STUDY_FILE = "study.toml"
+CONTROLLER_FILE = "controller.toml"
+"""The controller settings of a study simulated with a changed controller (``--set``/``--config``)."""
 LOG_CHOICES = ("all", "first", "first-s1", "none")
 TRIAL_MARGIN_S = 0.3
 """Capture this much before and after the trial's gait cycles (complete strides at both ends)."""
@@ -41,15 +47,19 @@ class StudyOptions:
     logs: str = "all"
     """Which session logs to keep: "all", "first" (the first subject's), "first-s1" (the first
     subject's session 1 only) or "none". The trials are written either way."""
+    controller: ControllerConfig | None = None
+    """The controller every subject walks with (default: the defaults). Its impaired side, mode
+    and HIL seed are replaced per subject (``gaitsym.sim.protocol.PROTOCOL_KEYS``)."""
 
     def __post_init__(self) -> None:
         if not (isinstance(self.subjects, int) and 1 <= self.subjects <= 99):
             raise InputError(f"--subjects {self.subjects}: expected an integer from 1 to 99")
         if not (isinstance(self.seed, int) and 0 <= self.seed < 2**63):
             raise InputError(f"--seed {self.seed}: expected an integer >= 0")
-        if not (isinstance(self.trial_cycles, int) and 1 <= self.trial_cycles <= 20):
-            raise InputError(f"--trial-cycles {self.trial_cycles}: expected an integer from 1 to 20 "
-                             "(an episode has 20 gait cycles)")
+        per_episode = (self.controller or ControllerConfig()).hil.cycles_per_episode
+        if not (isinstance(self.trial_cycles, int) and 1 <= self.trial_cycles <= per_episode):
+            raise InputError(f"--trial-cycles {self.trial_cycles}: expected an integer from 1 to {per_episode} "
+                             f"(an episode has {per_episode} gait cycles)")
         if self.logs not in LOG_CHOICES:
             raise InputError(f"--logs {self.logs!r}: expected one of {', '.join(LOG_CHOICES)}")
 
@@ -73,6 +83,8 @@ def _clear_previous(out: Path) -> None:
     study = out / STUDY_FILE
     if study.exists():
         study.unlink()
+    if (out / CONTROLLER_FILE).exists():
+        (out / CONTROLLER_FILE).unlink()
     for p in sorted(out.iterdir()):
         if p.is_dir() and (p.name.startswith(".SIM") or (p.name.startswith("SIM") and (p / "subject.toml").exists())):
             shutil.rmtree(p)
@@ -125,7 +137,7 @@ def write_subject(subject: SubjectParams, folder: Path, options: StudyOptions, k
             if progress:
                 progress(f"{subject.subject_id} session {session}")
             path = tmp / "sessions" / f"S{session}.mcap"
-            results.append(run_session(subject, session, path))
+            results.append(run_session(subject, session, path, controller_config(subject, options.controller)))
         rng = np.random.default_rng([subject.seed, subject.index, 3])
         trials = []
         for result in results:
@@ -171,6 +183,48 @@ def write_subject(subject: SubjectParams, folder: Path, options: StudyOptions, k
     return {"subject": subject.subject_id, "hil_cycles": s2.hil_cycles, "stop_reason": s2.stop_reason}
 
 
+def study_controller(config: ControllerConfig) -> dict[str, Any]:
+    """The controller settings shared by a study's subjects (what ``--config`` reads back):
+    everything but the per-subject ``PROTOCOL_KEYS``."""
+    data = config_to_dict(config)
+    for key in PROTOCOL_KEYS:
+        *sections, name = key.split(".")
+        node = data
+        for part in sections:
+            node = node[part]
+        del node[name]
+    return data
+
+
+_PROTOCOL_KEY_OWNER = {"impaired_side": "each simulated subject has its own impaired side",
+                       "mode": "the protocol commands the mode of every sub-session",
+                       "hil.seed": "it is derived per subject from --seed"}
+
+
+def load_study_controller(path: str | os.PathLike | None, overrides: list[str]) -> tuple[ControllerConfig, list[str]]:
+    """The controller of a study from a TOML file (``--config``) and ``key=value`` overrides
+    (``--set``). An override of one of the ``PROTOCOL_KEYS`` is an InputError; the ones the file
+    sets are returned (they are replaced per subject, so the caller can say they are ignored)."""
+    from gaitsym.configfile import load_config
+
+    for item in overrides:
+        key = item.split("=", 1)[0].strip()
+        if key in PROTOCOL_KEYS:
+            raise InputError(f"--set {item}: {key} is not a setting of a simulated study ({_PROTOCOL_KEY_OWNER[key]}); "
+                             "remove it")
+    config = load_config(path, overrides)
+    ignored = []
+    if path is not None:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+        for key in PROTOCOL_KEYS:
+            node: Any = data
+            for part in key.split("."):
+                node = node.get(part) if isinstance(node, dict) else None
+            if node is not None:
+                ignored.append(key)
+    return config, ignored
+
+
 def _jsonable(x):
     if isinstance(x, (np.integer,)):
         return int(x)
@@ -203,5 +257,8 @@ def simulate_study(out: str | Path, options: StudyOptions, force: bool = False,
     study = {"generator": f"gaitsym {gaitsym.__version__} simulate", "simulated": True,
              "seed": options.seed, "trial_cycles": options.trial_cycles, "logs": options.logs,
              "conditions": list(CONDITIONS), "subjects": [s.subject_id for s in subjects]}
+    if options.controller is not None:
+        write_text_atomic(out / CONTROLLER_FILE, tomli_w.dumps(study_controller(options.controller)))
+        study["controller"] = CONTROLLER_FILE
     write_text_atomic(out / STUDY_FILE, tomli_w.dumps(study))
     return summaries
