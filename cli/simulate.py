@@ -48,6 +48,8 @@ def run(args: argparse.Namespace) -> int:
 
     summaries = simulate_study(Path(args.out), options, force=args.force, progress=progress)
     for s in summaries:
-        print(f"{s['subject']}: HIL optimisation {s['hil_cycles']} gait cycles ({s['stop_reason']})")
+        optimum = ("" if s["k_theta"] is None else
+                   f", optimum K_theta {s['k_theta']:.3f} N m/deg, K_varphi {s['k_varphi']:.3f}")
+        print(f"{s['subject']}: HIL optimisation {s['hil_cycles']} gait cycles ({s['stop_reason']}){optimum}")
     print(f"wrote {len(summaries)} subject(s) to {args.out}")
     return 0

@@ -120,13 +120,15 @@ def test_a_controller_change_reaches_every_subject_is_recorded_and_reproduces(tm
     args = ["simulate", "--subjects", "1", "--seed", "5", "--trial-cycles", "3", "--logs", "first-s1", "--quiet"]
     first = tmp_path / "short"
     assert main(args + ["--set", "hil.cycles_per_episode=10", "--out", str(first)]) == 0
-    hil_cycles = int(capsys.readouterr().out.split("HIL optimisation ")[1].split()[0])
+    printed = capsys.readouterr().out
+    hil_cycles = int(printed.split("HIL optimisation ")[1].split()[0])
     study = tomllib.loads((first / "study.toml").read_text())
     recorded = from_toml((first / study["controller"]).read_text())
     assert recorded.hil.cycles_per_episode == 10
     protocol = json.loads((first / "SIM01" / "protocol.json").read_text())
     s2_2_3 = [e for e in protocol["episodes"] if e["protocol_phase"] in ("S2-2", "S2-3")]
     assert hil_cycles == protocol["hil"]["cycles_s2_2_s2_3"] == 10 * len(s2_2_3)
+    assert f"optimum K_theta {protocol['hil']['optimum_k_theta']:.3f} N m/deg" in printed
     # an episode is 10 of the subject's strides (1.0-1.3 s each), not the default 20
     normal = [(e["end_ns"] - e["start_ns"]) * 1e-9 for e in protocol["episodes"] if e["condition"] == "NORMAL"]
     assert len(normal) == 5 and all(9.0 < d < 14.0 for d in normal)

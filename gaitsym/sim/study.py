@@ -180,7 +180,8 @@ def write_subject(subject: SubjectParams, folder: Path, options: StudyOptions, k
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return {"subject": subject.subject_id, "hil_cycles": s2.hil_cycles, "stop_reason": s2.stop_reason}
+    return {"subject": subject.subject_id, "hil_cycles": s2.hil_cycles, "stop_reason": s2.stop_reason,
+            "k_theta": protocol["hil"]["optimum_k_theta"], "k_varphi": protocol["hil"]["optimum_k_varphi"]}
 
 
 def study_controller(config: ControllerConfig) -> dict[str, Any]:
