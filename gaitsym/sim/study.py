@@ -21,7 +21,7 @@ import numpy as np
 import tomli_w
 
 import gaitsym
-from gaitsym.control.config import config_to_dict
+from gaitsym.control.config import config_to_dict, parse_override
 from gaitsym.control.controller import ControllerConfig
 from gaitsym.errors import InputError
 from gaitsym.fileio import write_text_atomic
@@ -189,12 +189,19 @@ def study_controller(config: ControllerConfig) -> dict[str, Any]:
     everything but the per-subject ``PROTOCOL_KEYS``."""
     data = config_to_dict(config)
     for key in PROTOCOL_KEYS:
-        *sections, name = key.split(".")
-        node = data
-        for part in sections:
-            node = node[part]
-        del node[name]
+        table, name = _table_of(data, key)
+        del table[name]
     return data
+
+
+def _table_of(data: dict[str, Any], key: str) -> tuple[Any, str]:
+    """The table of ``data`` that holds ``key`` ("section.name" or "name"; None when a section
+    is missing) and the key's last part."""
+    *sections, name = key.split(".")
+    table: Any = data
+    for part in sections:
+        table = table.get(part) if isinstance(table, dict) else None
+    return table, name
 
 
 _PROTOCOL_KEY_OWNER = {"impaired_side": "each simulated subject has its own impaired side",
@@ -209,7 +216,7 @@ def load_study_controller(path: str | os.PathLike | None, overrides: list[str]) 
     from gaitsym.configfile import load_config
 
     for item in overrides:
-        key = item.split("=", 1)[0].strip()
+        key = ".".join(parse_override(item)[0])
         if key in PROTOCOL_KEYS:
             raise InputError(f"--set {item}: {key} is not a setting of a simulated study ({_PROTOCOL_KEY_OWNER[key]}); "
                              "remove it")
@@ -218,10 +225,8 @@ def load_study_controller(path: str | os.PathLike | None, overrides: list[str]) 
     if path is not None:
         data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
         for key in PROTOCOL_KEYS:
-            node: Any = data
-            for part in key.split("."):
-                node = node.get(part) if isinstance(node, dict) else None
-            if node is not None:
+            table, name = _table_of(data, key)
+            if isinstance(table, dict) and name in table:
                 ignored.append(key)
     return config, ignored
 
