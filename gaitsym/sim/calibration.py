@@ -175,7 +175,8 @@ def objective_landscape(subject, k_theta, k_varphi, *, settle_cycles: int = 20, 
     as the schedule scores one (O_AAN of the mean errors and F_mag over its last
     ``eval_cycles`` cycles). One row per point: the window means of the errors, F_mag, the
     three cost terms and the objective, and the objective's SD over the windows (its noise).
-    ``config``: the controller configuration (default: the subject's, as in the study).
+    ``config``: the controller to walk with, as ``StudyOptions.controller`` (default: the
+    defaults); its impaired side and HIL seed are the subject's, as in a study.
     """
     from dataclasses import replace
 
@@ -190,7 +191,7 @@ def objective_landscape(subject, k_theta, k_varphi, *, settle_cycles: int = 20, 
     if settle_cycles < 0 or windows < 1:
         raise ConfigError(f"objective_landscape: settle_cycles = {settle_cycles}, windows = {windows}; "
                           "expected settle_cycles >= 0 and windows >= 1")
-    base = config or controller_config(subject)
+    base = controller_config(subject, config)
     hil = base.hil
     cycles = settle_cycles + windows * hil.cycles_per_episode
     # the controller's gait-cycle count starts after its oscillators lock: walk 15 % + 5 cycles more

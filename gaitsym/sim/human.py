@@ -28,7 +28,9 @@ KNEE_LANDMARKS = ((0.0, 4.0), (0.14, 16.0), (0.40, 4.0), (0.72, 58.0), (0.97, 2.
 ANKLE_LANDMARKS = ((0.0, 0.0), (0.07, -5.0), (0.45, 10.0), (0.62, -14.0), (0.85, 1.0), (1.0, 0.0))
 N_HARMONICS = 6
 STANCE_END = 0.62
+"""Toe-off at 62 % of the gait cycle (slow walking; Perry & Burnfield 2010)."""
 TERMINAL_SWING = 0.85
+"""Start of the stiff foot-placement control in terminal swing (fully on 5 % later)."""
 PLACEMENT_RAMP = 0.05
 """The placement control ramps in over 5 % of the cycle after TERMINAL_SWING."""
 COUPLE_FROM, COUPLE_TO = 0.35, 0.75
@@ -37,8 +39,6 @@ opens after the impaired leg's foot placement (healthy phase ~0.35), whose defic
 PRESWING = 0.45
 """The placement control fades out from terminal stance (45 %) to toe-off: the unloading leg
 is free to be swung forward (by the hip flexors and by the exoskeleton)."""
-"""Start of the stiff foot-placement control in terminal swing (fully on 5 % later)."""
-"""Toe-off at 62 % of the gait cycle (slow walking; Perry & Burnfield 2010)."""
 
 
 def _landmark_curve(points: tuple[tuple[float, float], ...], p: np.ndarray) -> np.ndarray:
