@@ -36,6 +36,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--table", metavar="OUT.csv|OUT.parquet", help="write one row per replayed tick"
     )
+    add_input_options(parser)
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def add_input_options(parser: argparse.ArgumentParser) -> None:
+    """The options that say how an input is replayed: the one definition shared by
+    ``gaitsym replay``, ``gaitsym batch replay`` and ``gaitsym sweep`` (read back by
+    :func:`input_options`)."""
     parser.add_argument(
         "--set",
         dest="overrides",
@@ -56,47 +64,32 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="impaired side, required for an open-loop replay when the input does not say it "
         "(a gaitsym log says it itself; a map can)",
     )
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def input_options(args: argparse.Namespace):
+    """The :class:`gaitsym.replay.ReplayOptions` of the options of :func:`add_input_options`
+    (and ``--map`` where the verb has it)."""
+    from gaitsym.configfile import load_config
+    from gaitsym.replay import ReplayOptions
+
+    return ReplayOptions(
+        config=load_config(args.config) if args.config else None,
+        overrides=tuple(args.overrides),
+        impaired_side=args.impaired_side,
+        map_path=getattr(args, "map", None),
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    from gaitsym.errors import InputError
-    from gaitsym.replay import replay_csv, replay_log
-
-    path = Path(args.file)
-    if not (path.is_file() or (path.is_dir() and args.map)):
-        what = "is a folder: a rosbag2 folder needs --map" if path.is_dir() else "no such file"
-        raise InputError(
-            f"{path}: {what}; give an MCAP session log, a CSV of hip angles, or a ROS log with --map"
-        )
-    is_csv = path.suffix.lower() == ".csv"
-    if args.map and is_csv:
-        raise InputError("--map applies to MCAP files, rosbag2 folders and ROS 1 bags, not a CSV")
-
     from gaitsym.cli._progress import Progress
+    from gaitsym.replay import replay_file
 
+    options = input_options(args)
     progress = Progress("replaying", enabled=not args.quiet)
     try:
-        if is_csv:
-            result = replay_csv(
-                path,
-                args.config,
-                list(args.overrides),
-                table_path=args.table,
-                out_path=args.out,
-                impaired_side=args.impaired_side,
-            )
-        else:
-            result = replay_log(
-                path,
-                args.config,
-                list(args.overrides),
-                table_path=args.table,
-                out_path=args.out,
-                progress=progress,
-                map_path=args.map,
-                impaired_side=args.impaired_side,
-            )
+        result = replay_file(
+            Path(args.file), options, table_path=args.table, out_path=args.out, progress=progress
+        )
     finally:
         progress.close()
 

@@ -8,8 +8,10 @@ Argument parsing and printing only; the work is done by :mod:`gaitsym.analysis.s
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
+from gaitsym.cli._execution import add_execution_options, execution, positive_int
 from gaitsym.vocabulary import AVERAGING, PHASE_SOURCES, TABLE_FORMATS
 
 
@@ -23,16 +25,6 @@ def _episodes(text: str) -> list[int]:
     if not out:
         raise argparse.ArgumentTypeError("expected at least one episode number")
     return out
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, found {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, found {v}")
-    return v
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -97,7 +89,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     m.add_argument(
         "--n-s",
-        type=_positive_int,
+        type=positive_int,
         default=3,
         metavar="N",
         help="N_s of eqs. 15-16 for --averaging rolling (default 3)",
@@ -114,13 +106,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="do not read the session logs (faster; no human-only HPI)",
     )
-    m.add_argument(
-        "--jobs",
-        type=_positive_int,
-        default=1,
-        metavar="N",
-        help="process N subjects in parallel (worker processes; same result)",
-    )
+    add_execution_options(m, "subjects")
     m.add_argument(
         "--session-subject",
         metavar="ID",
@@ -217,6 +203,11 @@ def _metrics_from_study(args: argparse.Namespace):
     from gaitsym.cli._progress import Progress
     from gaitsym.errors import InputError
 
+    where = execution(args)
+    if where["scheduler"] is not None:  # the workers' working folder is not this one
+        names = ("subjects", "manifest")
+        absolute = {k: os.path.abspath(v) for k in names if (v := getattr(args, k, None))}
+        args = argparse.Namespace(**{**vars(args), **absolute})
     spec = load_study(args, args.phase_source)
     print_study_warnings("stats", spec)
     session_subject = None
@@ -229,12 +220,12 @@ def _metrics_from_study(args: argparse.Namespace):
             args.phase_source,
             averaging=args.averaging,
             n_s=args.n_s,
-            jobs=args.jobs,
             use_logs=not args.no_logs,
             session_subject=session_subject,
             skip_bad_trials=args.skip_bad_trials,
             progress=bar,
             model=args.model,
+            **where,
         )
     except study.BadTrialsError as exc:
         raise InputError(
@@ -308,7 +299,7 @@ def run(args: argparse.Namespace) -> int:
             report,
             result,
             landscape_episodes=args.landscape_episodes,
-            jobs=getattr(args, "jobs", 1),
+            jobs=execution(args)["jobs"],
         )
         for note in done.notes:
             sys.stderr.write(f"gaitsym stats: {note}\n")

@@ -30,6 +30,7 @@ from gaitsym.hardware.replay import replay_hardware
 from gaitsym.logs import Damage
 from gaitsym.replay.outputs import OpenLoopLogWriter, TableWriter, consumed_inputs
 from gaitsym.replay.result import (
+    AsymmetryErrors,
     HipCorrelation,
     Milestones,
     PhaseQuality,
@@ -67,6 +68,7 @@ class OpenLoopRun:
         self.collector = TickCollector()
         self.milestones = Milestones()
         self.quality = PhaseQuality()
+        self.asymmetry = AsymmetryErrors()
         self.correlation = HipCorrelation()
         self.encoders = encoders
         self.table, self.out = table, out
@@ -141,6 +143,7 @@ class OpenLoopRun:
         replayed = tick_table(self.collector)
         self.milestones.update(replayed)
         self.quality.update(replayed)
+        self.asymmetry.update(replayed)
         if self.table is not None:
             self.table(replayed, None, consumed_inputs(hw, self.encoders))
         if self.out is not None:
@@ -196,6 +199,7 @@ class OpenLoopRun:
             torque_loop=torque_loop,
             config=cfg,
             notes=tuple(notes),
+            asymmetry=self.asymmetry.summary(),
             phase_quality=dict(self.quality.counts),
             hip_correlation=self.correlation.r,
             **extra,

@@ -42,6 +42,7 @@ from gaitsym.replay.outputs import (
     replay_session_info,
 )
 from gaitsym.replay.result import (
+    AsymmetryErrors,
     HipCorrelation,
     Milestones,
     PhaseQuality,
@@ -265,6 +266,7 @@ def replay_log(
         notes=tuple(notes),
         mode_reason=f"{mode_reason}; the logged mode changes are replayed",
         replay_reason="the log holds controller ticks: each is re-run on the samples it consumed",
+        asymmetry=job.asymmetry.summary(),
         phase_quality=dict(job.quality.counts),
         hip_correlation=job.correlation.r,
     )
@@ -294,6 +296,7 @@ class _VerifiedReplay:
         self.collector = TickCollector()
         self.comparator = Comparator()
         self.milestones = Milestones()
+        self.asymmetry = AsymmetryErrors()
         self.quality = PhaseQuality()
         self.correlation = HipCorrelation()
         self.imu, self.enc = SampleBuffer(), SampleBuffer()
@@ -358,6 +361,7 @@ class _VerifiedReplay:
         run(self.controller, hw, self.collector)
         replayed = tick_table(self.collector)
         self.milestones.update(replayed)
+        self.asymmetry.update(replayed)
         self.quality.update(replayed)
         logged_all = {n: tick_block[n] for n in names}
         logged = {n: v[hw.tick_index] for n, v in logged_all.items()}
