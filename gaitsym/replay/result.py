@@ -64,7 +64,7 @@ class ReplayResult:
     map_path: str | None = None
     side_reason: str = ""
     asymmetry: dict[str, Any] = field(default_factory=dict)
-    """:meth:`AsymmetryErrors.summary`: the mean |symmetry error| over the replayed gait cycles."""
+    """:meth:`AsymmetryErrors.summary`: the mean absolute symmetry errors over the replayed gait cycles."""
 
     phase_quality: dict[str, int] = field(default_factory=dict)
     """Replayed ticks per phase-quality bit (``PHASE_QUALITY_FLAGS`` names; the robust
