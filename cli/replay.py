@@ -19,12 +19,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(time_s, hip_left_deg, hip_right_deg[, theta_deg, q_deg]), or with --map any ROS 2 "
         "MCAP file, rosbag2 folder or ROS 1 .bag",
     )
-    parser.add_argument(
-        "--map",
-        metavar="MAP.toml",
-        help="where the controller's inputs come from in a log of standard ROS messages "
-        "(docs/your-logs.md; `gaitsym inspect --suggest-map LOG` writes a starter)",
-    )
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
     parser.add_argument(
         "--out",
@@ -64,11 +58,19 @@ def add_input_options(parser: argparse.ArgumentParser) -> None:
         help="impaired side, required for an open-loop replay when the input does not say it "
         "(a gaitsym log says it itself; a map can)",
     )
+    parser.add_argument(
+        "--map",
+        metavar="MAP.toml",
+        help="where the controller's inputs come from in a log of standard ROS messages "
+        "(docs/your-logs.md; `gaitsym inspect --suggest-map LOG` writes a starter)",
+    )
 
 
 def input_options(args: argparse.Namespace):
     """The :class:`gaitsym.replay.ReplayOptions` of the options of :func:`add_input_options`
-    (and ``--map`` where the verb has it)."""
+    (the map file at its absolute path: a worker's working folder is not this one)."""
+    import os
+
     from gaitsym.configfile import load_config
     from gaitsym.replay import ReplayOptions
 
@@ -76,7 +78,7 @@ def input_options(args: argparse.Namespace):
         config=load_config(args.config) if args.config else None,
         overrides=tuple(args.overrides),
         impaired_side=args.impaired_side,
-        map_path=getattr(args, "map", None),
+        map_path=os.path.abspath(args.map) if args.map else None,
     )
 
 

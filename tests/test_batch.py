@@ -291,3 +291,39 @@ def test_resume_after_a_killed_run_completes_only_the_missing_items(logs, tmp_pa
     assert json.loads(capsys.readouterr().out)["skipped"] == 8
     assert main(argv + ["--set", "oscillator.psi=12"]) == 2
     assert "other options (overrides differ)" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("upload", [False, True])
+def test_batch_replay_through_a_map_agrees_with_single_mapped_replays(upload, tmp_path, capsys):
+    """--map applies to every input of a batch (with --upload the map travels with the
+    input); each row says what `gaitsym replay LOG --map MAP` says."""
+    from tests.foreign_logs import body, imu_streams, map_text, write_ros2
+
+    b = body(20.0)
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    for name in ("a.mcap", "b.mcap"):
+        write_ros2(logs / name, imu_streams(b))
+    m = tmp_path / "map.toml"
+    m.write_text(map_text(b))
+    out = tmp_path / "out"
+    argv = ["batch", "replay", str(logs), "--map", str(m), "--out", str(out), "--quiet"]
+    assert main(argv + (["--upload"] if upload else [])) == 0
+    capsys.readouterr()
+    rows = pd.read_parquet(out / "results.parquet").set_index("input")
+    assert list(rows["status"]) == ["ok", "ok"]
+    j = _replay_json(capsys, str(logs / "a.mcap"), "--map", str(m))
+    for col, want in _expected_row(j).items():
+        got = rows.loc[str(logs / "a.mcap"), col]
+        assert (pd.isna(got) and want is None) or got == want, (col, got, want)
+
+
+def test_a_bad_map_is_refused_before_anything_runs(tmp_path, capsys):
+    log = _touch(tmp_path / "a.mcap")
+    m = tmp_path / "map.toml"
+    m.write_text('[hip.left]\ntopic = "/l"\n')
+    out = tmp_path / "out"
+    assert main(["batch", "replay", str(log), "--map", str(m), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "map.toml" in err and not out.exists()

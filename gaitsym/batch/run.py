@@ -10,6 +10,7 @@ cannot be replayed, a task that raises, a worker that dies.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import tempfile
 from collections.abc import Callable, Mapping, Sequence
@@ -47,6 +48,7 @@ class ReplayItem:
     overrides: tuple[str, ...]
     options: ReplayOptions
     files: tuple[tuple[str, bytes], ...] | None = None
+    map_file: bytes | None = None
     read_error: str | None = None
 
 
@@ -64,6 +66,12 @@ def replay_item(item: ReplayItem) -> dict[str, Any]:
                 (local / fname).write_bytes(data)
         else:
             local.write_bytes(item.files[0][1])
+        if item.map_file is not None:
+            map_path = Path(tmp) / "map.toml"
+            map_path.write_bytes(item.map_file)
+            item = dataclasses.replace(
+                item, options=dataclasses.replace(item.options, map_path=map_path)
+            )
         return _replay_at(local, item)
 
 
@@ -105,7 +113,13 @@ class _Items(Sequence[ReplayItem]):
         if not self.upload:
             return ReplayItem(path, where, overrides, self.options)
         files, error = _read_upload(Path(path))
-        return ReplayItem(path, where, overrides, self.options, files, error)
+        map_file = None
+        if self.options.map_path is not None and error is None:
+            try:
+                map_file = Path(self.options.map_path).read_bytes()
+            except OSError as exc:
+                error = f"{self.options.map_path}: cannot read the map file ({exc.strerror or exc})"
+        return ReplayItem(path, where, overrides, self.options, files, map_file, error)
 
 
 def _read_upload(p: Path) -> tuple[tuple[tuple[str, bytes], ...] | None, str | None]:
@@ -279,6 +293,10 @@ def _run(
     combos = combinations(axes)
     for combo in combos:  # a bad key or value is one error before anything runs
         options.check([axes[k].overrides()[j] for k, j in enumerate(combo)])
+    if options.map_path is not None:  # so is a bad map file
+        from gaitsym.replay.mapping import load_map
+
+        load_map(options.map_path)
     out = None if out_arg is None else Path(out_arg)
     if out is None and (resume or timings):
         raise InputError("resuming and timings need an output folder")
