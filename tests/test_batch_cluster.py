@@ -47,7 +47,14 @@ def die_on_three(x: int) -> int:
 def test_batch_replay_on_the_cluster_gives_the_results_file_of_jobs_1(
     cluster, batch_logs, tmp_path, capsys
 ):
-    argv = ["batch", "replay", str(batch_logs), "--quiet"]
+    argv = [
+        "batch",
+        "replay",
+        str(batch_logs),
+        "--quiet",
+        "--impaired-side",
+        "right",
+    ]  # the CSV needs a side
     outs = {name: tmp_path / name for name in ("local", "cluster", "upload")}
     assert main(argv + ["--out", str(outs["local"])]) == 1  # notes.mcap failed
     assert main(argv + ["--out", str(outs["cluster"]), "--scheduler", cluster, "--timings"]) == 1
