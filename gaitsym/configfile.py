@@ -23,7 +23,8 @@ from gaitsym.fileio import write_text_atomic
 def load_config(
     path: str | os.PathLike | None = None, overrides: list[str] | None = None
 ) -> ControllerConfig:
-    """The defaults, or the TOML file at ``path``, with ``key=value`` overrides applied."""
+    """The defaults, or the TOML file at ``path``, with ``overrides`` applied (each
+    ``section.key=value``, e.g. ``oscillator.psi=10``, in order)."""
     config = ControllerConfig()
     if path is not None:
         p = Path(path)

@@ -11,7 +11,7 @@ prints them as one line and maps the class to an exit code.
 class GaitsymError(Exception):
     """Base class of every error gaitsym raises on purpose.
 
-    ``option``: the name of the library parameter the error is about, if any (the command
+    ``message``: the one-line text (what, where, what to do). ``option``: the name of the library parameter the error is about, if any (the command
     line shows the flag of the same name beside the message).
     """
 

@@ -313,6 +313,11 @@ def hip_angle_figure(
     subjects (ddof = 1; over the cycles when there is a single subject). ``conditions``: the
     panels' order and titles (default: the paper's four when the curves' conditions are
     theirs, else the curves' order); a condition without curves shows "no data".
+
+    ``curves``: :attr:`gaitsym.analysis.study.StudyResult.curves` (each trial's cycles on the
+    common phase grid); ``phase_source``: the phase they are on (``"mocap"`` or
+    ``"controller"``; it labels the x axis). ``path_stem``: when given, the figure is also saved as ``<path_stem>.png`` and ``.pdf``
+    (atomically); the figure is returned either way.
     """
     conds = conditions or infer_conditions(curves["condition"])
     fig = _new_figure(4.0 * max(4, len(conds)), 4.2)
@@ -592,7 +597,11 @@ def objective_landscape_figure(
 ):
     """O_AAN and its three cost terms over a grid of region A, as measured by
     :func:`gaitsym.sim.calibration.objective_landscape` (one cell per walked grid point; the
-    star marks the best objective)."""
+    star marks the best objective).
+
+    ``frame``: that function's table; ``title``: the figure's title (default none).
+    ``path_stem``: when given, the figure is also saved as ``<path_stem>.png`` and ``.pdf``
+    (atomically); the figure is returned either way."""
     kt = np.sort(frame.k_theta.unique())
     kv = np.sort(frame.k_varphi.unique())
     fig = _new_figure(10.0, 7.4)
@@ -653,7 +662,8 @@ def replay_figure(
     10 s), and the BO trace per episode (objective O_AAN with the evaluated K_theta,
     K_varphi). ``ticks``: the replay table (``time_s`` and the TickOutput fields);
     ``episodes``: one row per episode (``index``, ``k_theta``, ``k_varphi``, ``objective``,
-    ``phase``)."""
+    ``phase``). ``title``: the figure's title (default none). ``path_stem``: when given, the figure is also saved as ``<path_stem>.png`` and ``.pdf``
+    (atomically); the figure is returned either way."""
     fig = _new_figure(11.0, 8.5)
     axes = fig.subplots(3, 1)
     t = ticks["time_s"].to_numpy(dtype=float)

@@ -23,7 +23,8 @@ _FORMS = "KEY=V1,V2,... or KEY=start:stop:num"
 
 @dataclass(frozen=True)
 class GridAxis:
-    """One parameter of a grid: its key and its values (as written, and as parsed)."""
+    """One parameter of a grid: its ``key`` (``section.field`` of the controller
+    configuration) and its values (as written, and as parsed)."""
 
     key: str
     texts: tuple[str, ...]
@@ -107,8 +108,9 @@ def parse_axis(spec: str) -> GridAxis:
 
 
 def parse_grid(specs: Iterable[str] | Mapping[str, Sequence[Any]]) -> tuple[GridAxis, ...]:
-    """The axes of a grid: axis specs (``KEY=V1,V2,...``, ``KEY=start:stop:num``) or a mapping
-    of key to values (``{"oscillator.psi": [10, 20]}``). A key given twice is an error."""
+    """The axes of a grid from ``specs``: axis specs (``KEY=V1,V2,...``,
+    ``KEY=start:stop:num``) or a mapping of key to values (``{"oscillator.psi": [10, 20]}``).
+    A key given twice is an error."""
     if isinstance(specs, Mapping):
         axes = [parse_axis(f"{k}={','.join(_text(v) for v in vs)}") for k, vs in specs.items()]
     else:

@@ -336,7 +336,8 @@ class ResultsFolder:
 
 
 class ResultsExist(InputError):
-    """The output folder holds an earlier run's results (resume it, or replace them)."""
+    """The output folder ``out`` holds an earlier run's results (resume it, or replace them);
+    ``message`` says which and how."""
 
     def __init__(self, message: str, out: Path) -> None:
         super().__init__(message)

@@ -124,7 +124,17 @@ def _read_upload(p: Path) -> tuple[tuple[tuple[str, bytes], ...] | None, str | N
 
 @dataclass(frozen=True)
 class BatchResult:
-    """What a batch or sweep did: the counts of this run and every row (sorted)."""
+    """What a batch or sweep did: the counts of this run and every row (sorted).
+
+    - ``verb``: ``"batch replay"`` or ``"sweep"``; ``items``: the items of the run (inputs, or inputs
+      x combinations);
+    - ``done``, ``damaged``, ``failed``: how many this run replayed (damaged ones included in
+      ``done``), with damage, or not at all; ``skipped``: ok rows kept from an earlier run
+      (``resume``);
+    - ``rows``: every row (this run's and the kept ones), as in ``results.parquet``;
+      ``grid``: the sweep's axes (:class:`GridAxis`; empty for a batch); ``out``: the
+      output folder (None: none written); ``timings``: seconds and worker per item run.
+    """
 
     verb: str
     items: int
@@ -189,6 +199,11 @@ def batch_replay(
     workers without the client's storage). ``resume``: keep the rows of ``out`` whose status
     is ok and run only the other items; ``force``: replace earlier results. ``timings``: also
     write ``timings.csv`` (seconds and worker per item run).
+
+    ``inputs``: files, folders searched for logs, rosbag2 folders or glob patterns.
+    ``checkpoint_every`` (default 25): rewrite ``results.parquet`` after that many finished
+    items, so an interrupted run can be resumed. ``progress`` is called with the
+    :class:`gaitsym.execution.Counts` (items, done, failed, running) whenever they change.
     """
     return _run(
         "batch replay",
@@ -225,8 +240,11 @@ def sweep(
     """Replay every log with every combination of ``grid`` (the cartesian product of its
     axes: :func:`~gaitsym.batch.grid.parse_grid`), each combination applied after the
     ``options``' overrides as an override would be: each row a counterfactual replay. One row
-    per (log, combination), with a column per grid key. The other arguments are those of
-    :func:`batch_replay`."""
+    per (log, combination), with a column per grid key.
+
+    ``logs``: the inputs, as :func:`batch_replay`'s ``inputs``. ``out``, ``jobs``,
+    ``scheduler``, ``upload``, ``resume``, ``force``, ``checkpoint_every``, ``timings`` and
+    ``progress`` are those of :func:`batch_replay`."""
     axes = (
         tuple(grid) if grid and all(isinstance(a, GridAxis) for a in grid) else parse_grid(grid)  # type: ignore[arg-type]
     )

@@ -719,7 +719,12 @@ def read_c3d(
     input; force platforms that cannot be used are left out with a warning in
     ``C3DTrial.warnings``). ``volt_channels``: how TYPE 2/4 plate channels labelled ``V``
     are read: ``auto`` as N and N mm when the centre of pressure then lies on the plate
-    (else not used), ``newton`` as N and N mm, ``refuse`` not used."""
+    (else not used), ``newton`` as N and N mm, ``refuse`` not used.
+
+    ``path``: the C3D file. ``cop_threshold_n`` (N, default 20, in [0, 10000)): where a
+    plate's vertical force is below it, its centre of pressure and free moment are NaN.
+    ``require_point_rate`` (default True): refuse a file whose POINT:RATE is not in
+    (0, 10 kHz] or that holds fewer than 3 frames; False reads it anyway (to inspect it)."""
     import ezc3d
 
     spath = str(path)

@@ -171,7 +171,8 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
 
 
 def load_subject(path: str | Path) -> Subject:
-    """Read and check a subject TOML file."""
+    """Read and check the subject TOML file at ``path`` (``id``, ``body_mass_kg``,
+    ``height_m``, ``impaired_side``, marker and leg measurements; docs/study-layout.md)."""
     where = str(path)
     data = read_toml(path, "subject file")
     known = {

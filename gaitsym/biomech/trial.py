@@ -392,6 +392,15 @@ def analyse_trial(
     Subject values come from ``body_mass_kg``, then ``subject``, then the file's
     PROCESSING/SUBJECTS parameters. ``volt_channels``: see :func:`read_c3d`.
 
+    ``source``: a C3D path, or a :class:`C3DTrial` already read. ``marker_set``: the marker
+    labels (default Plug-in Gait's). ``hip_centre``: the hip-joint-centre regression,
+    ``"davis"`` (default) or ``"harrington"``. ``joint_centres``: ``"computed"`` from the
+    markers (default) or ``"file"``, the joint centres stored in the C3D. ``cop_threshold_n``
+    (N, default 20): below this vertical force a plate has no centre of pressure.
+    ``event_low_n`` and ``event_high_n`` (N, default 20 and 50): the hysteresis thresholds of
+    the force-plate gait events (:mod:`gaitsym.biomech.events`). ``kinetics``: compute the
+    inverse-dynamics hip moments (default True; False: kinematics and events only).
+
     Unusable input raises :class:`InputError` / :class:`ConfigError`; damage that leaves
     part of the trial usable is named in ``TrialResult.warnings`` (see the class)."""
     proc, overridden = processing_model(

@@ -110,10 +110,16 @@ _UNTRUSTING = FLAG_PHASE_LOW_AMPLITUDE | FLAG_PHASE_FROZEN | FLAG_SIGN_INVERTED
 @interpreted_class
 @dataclass(frozen=True)
 class ControllerConfig:
-    """The whole controller configuration (loads from / saves to TOML, docs/parameters.md)."""
+    """The whole controller configuration (loads from / saves to TOML, docs/parameters.md).
+
+    One field per stage of the paper's Fig. 2, each a frozen config checked on creation
+    (``section.key`` in TOML and in ``--set``)."""
 
     impaired_side: str = "left"
+    """The assisted (impaired) leg, ``"left"`` or ``"right"``; the other is the healthy one."""
     mode: str = "hil"
+    """``"zero-impedance"`` (no assistance), ``"fixed"`` (:attr:`k_theta`, :attr:`k_varphi`)
+    or ``"hil"`` (the human-in-the-loop schedule chooses them); see the module docstring."""
     k_theta: float = 1.25
     """K_theta (N m/deg) in mode ``fixed`` (the centre of region A)."""
     k_varphi: float = 0.75
@@ -121,13 +127,21 @@ class ControllerConfig:
     max_sample_age_s: float = 0.05
     """A sample older than this at a tick counts as missing (no torque from stale data)."""
     oscillator: OscillatorConfig = field(default_factory=OscillatorConfig)
+    """Stage 1, the adaptive oscillators (eqs. 1-7, or the robust form)."""
     sync: SyncConfig = field(default_factory=SyncConfig)
+    """Stage 2, the landmark detector and phase synchronisation."""
     asymmetry: AsymmetryConfig = field(default_factory=AsymmetryConfig)
+    """Stage 3, the asymmetry analysis over the last N_s strides."""
     assist: AssistConfig = field(default_factory=AssistConfig)
+    """Stage 4, the assistive torque curve and its ILC (F_mag, varphi_start)."""
     sea: SeaConfig = field(default_factory=SeaConfig)
+    """Stage 5, the nSEA torque loop (tau_d -> tau_m)."""
     objective: ObjectiveConfig = field(default_factory=ObjectiveConfig)
+    """The HIL objective O_AAN scored per episode."""
     bayesopt: BayesOptConfig = field(default_factory=BayesOptConfig)
+    """The Bayesian optimiser that proposes (K_theta, K_varphi)."""
     hil: HilConfig = field(default_factory=HilConfig)
+    """The human-in-the-loop schedule: episodes, their length, the initial design."""
 
     def __post_init__(self) -> None:
         # mypyc: an untyped view, so a wrongly typed field reaches the checks below
@@ -188,7 +202,9 @@ def _check_step_types(**values: object) -> None:
 
 
 class AANController:
-    """The complete AAN controller. Deterministic: same samples, same outputs, bit for bit."""
+    """The complete AAN controller. Deterministic: same samples, same outputs, bit for bit.
+
+    ``config``: the :class:`ControllerConfig` to run (default: the defaults)."""
 
     def __init__(self, config: ControllerConfig | None = None) -> None:
         self.config = config or ControllerConfig()

@@ -607,6 +607,12 @@ def export_opensim(
     external_loads_exo.xml (the plates plus that torque as a femur/pelvis pair) and
     id_setup_exo.xml (inverse dynamics of the human's share); the torque columns are added to
     grf.mot too, since the InverseDynamicsTool reads one loads datafile.
+
+    ``model_file`` and ``coordinates_file`` (default ``model.osim`` and ``ik.mot``) are the
+    names id_setup.xml refers to: your scaled model and its inverse-kinematics result.
+    ``foot_bodies``: side -> the model body each foot's plate loads are applied to (default
+    gait2392's ``calcn_l``/``calcn_r``); ``exo_bodies``: the bodies the exoskeleton torque acts
+    between (``pelvis``, ``left``, ``right``; default ``pelvis``, ``femur_l``, ``femur_r``).
     """
     _check_bodies(foot_bodies)
     if trial is None:

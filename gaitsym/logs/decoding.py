@@ -94,7 +94,7 @@ def make_decoder(name: str, encoding: str, data: bytes) -> Decoder:
 
 
 def message_to_dict(message: Any) -> Any:
-    """An mcap-ros2-support message object as plain dicts/lists (recursively)."""
+    """An mcap-ros2-support ``message`` object as plain dicts/lists (recursively)."""
     slots = getattr(type(message), "__slots__", None)
     if slots is not None and not isinstance(message, (str, bytes, list, tuple)):
         return {name: message_to_dict(getattr(message, name)) for name in slots}

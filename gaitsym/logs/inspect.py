@@ -21,7 +21,10 @@ INSPECT_FORMAT_VERSION = 1
 
 @dataclass(frozen=True)
 class ChannelSummary:
-    """One channel as found in the file."""
+    """One channel as found in the file: its ``topic``, ``schema`` name and
+    ``schema_encoding``, message ``encoding``, ``message_count``, mean ``rate_hz`` (None for
+    fewer than two messages), first and last log times ``start_time_ns``, ``end_time_ns``
+    (ns), and ``decode_error`` (why its messages cannot be decoded; None when they can)."""
 
     topic: str
     schema: str
@@ -50,7 +53,20 @@ class ChannelSummary:
 
 @dataclass(frozen=True)
 class Inspection:
-    """The result of :func:`inspect_log`."""
+    """The result of :func:`inspect_log`.
+
+    - ``path``, ``file_bytes``; ``profile``, ``library``: the MCAP header's fields;
+    - ``channels`` (:class:`ChannelSummary`); ``start_time_ns``, ``end_time_ns``: the first
+      and last log time of any message (ns); ``compression``: the chunk compressions,
+      comma-separated (``none`` for none); ``chunk_count``; ``has_summary``;
+      ``metadata_names``: the metadata records' names; ``attachment_count``;
+    - ``damaged``: what was wrong (:class:`Damage`), None for an intact file;
+    - ``replayable``: whether it has a decodable hip-angle channel to replay (or a map file
+      that supplies one), and ``replay_note`` which (or why not); ``verifiable``: whether it
+      also holds logged controller ticks to verify a replay against; ``session_info``: the
+      SessionInfo message as a dict (None without one); ``map_inputs``: with a map file, one
+      entry per mapped input (section, topic, field, message type, stamp); empty otherwise.
+    """
 
     path: str
     file_bytes: int

@@ -20,7 +20,12 @@ from gaitsym.logs.scanner import Block, ChannelInfo, Damage, LogReader
 
 @dataclass(frozen=True)
 class TopicData:
-    """All messages of one topic: arrays for fixed-size types, objects otherwise."""
+    """All messages of one topic: arrays for fixed-size types, objects otherwise.
+
+    ``topic``, ``schema_name``; ``log_time_ns``: each message's log time (ns, int64); ``data``:
+    a structured array, one field per message field (fixed-size types), else ``messages``:
+    the mcap-ros2-support objects.
+    """
 
     topic: str
     schema_name: str
@@ -50,7 +55,12 @@ class TopicData:
 
 @dataclass(frozen=True)
 class Log:
-    """A whole log in memory (see :func:`read_log`)."""
+    """A whole log in memory (see :func:`read_log`).
+
+    ``path``; ``channels`` (:class:`ChannelInfo`); ``topics``: topic -> :class:`TopicData`;
+    ``session_info``: the SessionInfo message as a dict (None without one); ``undecodable``:
+    topic -> why it cannot be decoded; ``damage``: what was wrong (None for an intact file).
+    """
 
     path: str
     channels: tuple[ChannelInfo, ...]
@@ -61,7 +71,8 @@ class Log:
 
 
 def read_log(path: str | os.PathLike, topics: Iterable[str] | None = None) -> Log:
-    """Read (the intact part of) a log into memory, one :class:`TopicData` per topic.
+    """Read (the intact part of) the MCAP log at ``path`` into memory, one :class:`TopicData`
+    per topic (``topics``: only these; default every topic).
 
     Channels that cannot be decoded are listed in ``Log.undecodable``; InputError if one of
     the explicitly requested ``topics`` is undecodable (a requested topic without messages is

@@ -63,7 +63,8 @@ REQUIRED_SESSION_FIELDS = (
 
 @dataclass(frozen=True)
 class RecordingStats:
-    """What a recorder wrote: messages per topic, chunks, bytes (after close)."""
+    """What a recorder wrote (after close): the ``path``, ``message_counts`` per topic, the
+    ``chunk_count`` and the ``file_bytes``."""
 
     path: str
     message_counts: dict[str, int]

@@ -64,7 +64,12 @@ UNCHUNKED_BATCH = 4096
 # ---------------------------------------------------------------------- result types
 @dataclass(frozen=True)
 class ChannelInfo:
-    """One channel: its topic, encodings and schema (``schema_name`` "" when schemaless)."""
+    """One channel: its topic, encodings and schema (``schema_name`` "" when schemaless).
+
+    ``id``: the channel id in the file; ``topic``; ``message_encoding`` (``cdr`` for ROS 2);
+    ``schema_id`` (0 when schemaless), ``schema_name`` and ``schema_encoding`` (``ros2msg``
+    for ROS 2); ``metadata``: the channel record's key-value map.
+    """
 
     id: int
     topic: str
@@ -77,7 +82,12 @@ class ChannelInfo:
 
 @dataclass(frozen=True)
 class SkippedChunk:
-    """A chunk that could not be used (CRC mismatch, bad compression...)."""
+    """A chunk that could not be used (CRC mismatch, bad compression...).
+
+    ``offset``: its byte offset in the file; ``start_time_ns``, ``end_time_ns``: the log times
+    its record states (ns); ``messages``: how many it held, from the message index records
+    after it (None if unknown); ``reason``: why it was skipped.
+    """
 
     offset: int
     start_time_ns: int
@@ -94,6 +104,9 @@ class Damage:
     (``expected_is_estimate``) otherwise, or None when nothing allows an estimate.
     ``bytes_read`` counts the bytes read as complete records (a skipped corrupt chunk was
     read); ``file_bytes`` is the file size.
+
+    ``reason``: what was wrong, in one line; ``recovered_messages``: the messages read
+    intact; ``skipped_chunks``: the chunks that could not be used (:class:`SkippedChunk`).
     """
 
     reason: str
@@ -136,6 +149,11 @@ class Block:
     ``messages`` holds mcap-ros2-support objects for other ROS 2 messages; ``raw`` holds
     the undecoded payloads when the channel cannot be decoded (``error`` says why) or
     decoding was not requested. Times are integer nanoseconds (uint64 in MCAP, int64 here).
+
+    ``topic``, ``channel_id`` and ``schema_name``: where the messages were published;
+    ``chunk``: the number of the chunk they came from (0-based, in file order);
+    ``log_time_ns``, ``publish_time_ns`` and ``sequence``: each message's MCAP record times
+    and sequence number, one entry per message.
     """
 
     topic: str
@@ -159,7 +177,17 @@ class Block:
 
 @dataclass(frozen=True)
 class ScanResult:
-    """What a file holds: header, channels, counts and times actually present, damage."""
+    """What a file holds: header, channels, counts and times actually present, damage.
+
+    - ``path``, ``file_bytes``: the file and its size; ``profile``, ``library``: the MCAP
+      header's fields; ``has_summary``: whether an intact summary section was found;
+    - ``channels`` (:class:`ChannelInfo`); per channel id: ``message_counts`` and the first
+      and last log times ``start_time_ns``, ``end_time_ns`` (ns) of the messages read, and
+      ``summary_message_counts``, the counts the summary states (None without one);
+    - ``compression``: the chunk compressions used; ``chunk_count``; ``metadata``: the
+      metadata records (name -> key-value map); ``attachment_count``;
+    - ``damage``: what was wrong (:class:`Damage`), None for an intact file.
+    """
 
     path: str
     file_bytes: int
@@ -179,7 +207,7 @@ class ScanResult:
 
 
 class LogReader:
-    """Scan and decode one MCAP file (context manager).
+    """Scan and decode one MCAP file at ``path`` (context manager).
 
     Opening reads the magic, the header and (if intact) the summary; InputError if the file
     is not MCAP. :meth:`iter_blocks` then scans the data section once; after it is

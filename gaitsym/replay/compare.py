@@ -15,8 +15,9 @@ COMPARED_FIELDS = tuple(f for f in TICK_FIELDS if f != "t_ns")
 
 
 def bit_equal(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Element-wise equality of the bit patterns (so NaN equals the same NaN, and 0.0 is
-    not -0.0): what "bit for bit" means for the verdict. Same dtype required."""
+    """Element-wise equality of the bit patterns of arrays ``a`` and ``b`` (so NaN equals
+    the same NaN, and 0.0 is not -0.0): what "bit for bit" means for the verdict. Same dtype
+    required."""
     as_bits = np.dtype(f"u{a.dtype.itemsize}")  # every logged field is 1, 2, 4 or 8 bytes
     return np.ascontiguousarray(a).view(as_bits) == np.ascontiguousarray(b).view(as_bits)
 
@@ -29,7 +30,9 @@ def json_number(x: float) -> float | None:
 
 @dataclass(frozen=True)
 class Divergence:
-    """The first tick at which a replayed output differs from the logged one."""
+    """The first tick at which a replayed output differs from the logged one: its ``tick``
+    number (as logged), ``time_s`` since the first compared tick (s), the output ``field`` and its
+    ``logged`` and ``replayed`` values."""
 
     tick: int
     time_s: float

@@ -89,7 +89,7 @@ def replay_file(
     out_path: str | Path | None = None,
     progress: ProgressFn | None = None,
 ) -> ReplayResult:
-    """Replay one input: an MCAP log, a CSV of hip angles (``.csv``), a rosbag2 folder or,
+    """Replay one input at ``path``: an MCAP log, a CSV of hip angles (``.csv``), a rosbag2 folder or,
     with ``options.map_path``, any ROS 2 / ROS 1 recording.
 
     ``options`` say how (:class:`ReplayOptions`); ``extra_overrides`` are applied after its

@@ -345,7 +345,11 @@ def replay_csv(
     out_path: str | Path | None = None,
     impaired_side: str | None = None,
 ) -> ReplayResult:
-    """Open-loop replay of a CSV of hip angles from another system.
+    """Open-loop replay of a CSV of hip angles from another system (the file at ``path``).
+
+    ``config`` (a ControllerConfig or a TOML file; default the defaults) and ``overrides``
+    (``section.key=value``) set the controller; ``table_path`` (.csv or .parquet) gets one row
+    per replayed tick.
 
     Columns: ``time_s, hip_left_deg, hip_right_deg`` (flexion positive), optionally
     ``theta_deg, q_deg`` (SEA encoders). Empty cells are missing samples. The impaired side

@@ -24,7 +24,13 @@ from gaitsym.replay.compare import Divergence, json_number
 
 @dataclass(frozen=True)
 class Optimization:
-    """Where the human-in-the-loop optimisation stopped (from the replayed episodes)."""
+    """Where the human-in-the-loop optimisation stopped (from the replayed episodes).
+
+    ``converged``: whether the schedule stopped (else the log ended first); ``episodes`` and
+    ``gait_cycles`` up to that point, and ``duration_s`` (s) from the start of the schedule;
+    ``k_theta`` (N m/deg) and ``k_phi`` (K_varphi, dimensionless): the optimum it chose (or
+    the gains running when the log ended).
+    """
 
     converged: bool
     episodes: int
@@ -39,7 +45,26 @@ class Optimization:
 
 @dataclass(frozen=True)
 class ReplayResult:
-    """Everything ``gaitsym replay`` reports (``to_dict`` is the stable JSON interface)."""
+    """Everything ``gaitsym replay`` reports (``to_dict`` is the stable JSON interface).
+
+    - ``source``: the input replayed; ``source_kind``: ``mcap``, ``csv``, ``rosbag2``,
+      ``ros1-bag``; ``inputs``: with a map file (``map_path``), what each mapped input held;
+    - ``verdict``: ``match`` (every tick bit-identical), ``diverged`` or ``open-loop``
+      (nothing to compare); ``first_divergence`` (:class:`Divergence`, None without one) and
+      ``max_abs_diff``: per compared field, the largest absolute difference;
+    - ``ticks``: the replayed ticks; ``duration_s``: from the first to the last (s);
+      ``gap_ticks``: logged ticks skipped because their samples are not in the log;
+    - ``episodes``: the HIL episodes (:class:`gaitsym.control.hil.EpisodeResult`) and
+      ``optimization`` (:class:`Optimization`, None without episodes);
+      ``stride_frequency_hz``: per leg, the oscillators' final frequency;
+    - ``damaged``: what was wrong with the input (None if intact); ``session_info``: the
+      log's SessionInfo as a dict; ``counterfactual``: the configuration differs from the
+      log's; ``torque_loop``: the encoders were there, so tau_m was computed; ``config``: the
+      :class:`ControllerConfig` that ran;
+    - ``notes``: what a reader should know (one line each); ``mode_reason``,
+      ``replay_reason`` and ``side_reason``: where the mode, the kind of replay and the
+      impaired side came from.
+    """
 
     source: str
     verdict: str
@@ -64,7 +89,8 @@ class ReplayResult:
     map_path: str | None = None
     side_reason: str = ""
     asymmetry: dict[str, Any] = field(default_factory=dict)
-    """:meth:`AsymmetryErrors.summary`: the mean |symmetry error| over the replayed gait cycles."""
+    """:meth:`AsymmetryErrors.summary`: the mean absolute symmetry error over the replayed gait
+    cycles."""
 
     phase_quality: dict[str, int] = field(default_factory=dict)
     """Replayed ticks per phase-quality bit (``PHASE_QUALITY_FLAGS`` names; the robust

@@ -123,8 +123,8 @@ def replay_log(
     map_path: str | os.PathLike | None = None,
     impaired_side: str | None = None,
 ) -> ReplayResult:
-    """Replay a session log (see the module docstring), or any ROS 2 / ROS 1 recording
-    through a map file (``map_path``, :func:`gaitsym.replay.mapped.replay_mapped`).
+    """Replay the session log at ``path`` (see the module docstring), or any ROS 2 / ROS 1
+    recording through a map file (``map_path``, :func:`gaitsym.replay.mapped.replay_mapped`).
 
     ``config`` (a ControllerConfig or a TOML file) replaces the log's controller
     configuration and ``overrides`` (``section.key=value``) are applied on top: either makes a

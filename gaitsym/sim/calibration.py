@@ -171,7 +171,8 @@ def hil_cycles(study: str | Path) -> pd.DataFrame:
 def objective_landscape(
     subject, k_theta, k_varphi, *, settle_cycles: int = 20, windows: int = 2, config=None
 ) -> pd.DataFrame:
-    """O_AAN over the grid ``k_theta`` x ``k_varphi`` for one simulated subject.
+    """O_AAN over the grid ``k_theta`` (N m/deg) x ``k_varphi`` (dimensionless) for one
+    simulated ``subject`` (:func:`gaitsym.sim.subject.draw_subject`).
 
     Every grid point is a fresh session-2 walk (rope on, the subject's session-2 random
     stream) in mode ``fixed`` with those parameters: ``settle_cycles`` gait cycles to adapt

@@ -59,8 +59,12 @@ TRIAL_MARGIN_S = 0.3
 
 @dataclass(frozen=True)
 class StudyOptions:
+    """What :func:`simulate_study` simulates (checked on creation: :class:`InputError`)."""
+
     subjects: int
+    """Number of simulated subjects, 1 to 999."""
     seed: int
+    """The study's seed (an integer >= 0): the same seed, the same subjects and bytes."""
     trial_cycles: int = 10
     """Gait cycles per C3D trial: the last ``trial_cycles`` of each episode of a condition
     (10 = the controller's evaluation window of an episode)."""
@@ -385,7 +389,9 @@ def simulate_study(
     subject's folder as it arrives, and ``study.toml`` when every subject is in, so the folder's
     bytes do not depend on where the subjects ran. ``progress`` gets the subjects' counts.
     When subjects fail the others are still written and the error lists the failed ones
-    (no study.toml).
+    (no study.toml). A non-empty ``out`` is refused unless ``force`` (default False): then a
+    previous simulated study in it (study.toml, the controller file, the SIM* subject
+    folders) is removed first; other files are left alone.
     """
     out = Path(out)
     check_output_folder(out, force)

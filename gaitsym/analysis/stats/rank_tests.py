@@ -71,6 +71,8 @@ def _range_pairs(
 def tukey_kramer_ranks(groups: Mapping[str, Sequence[float]]) -> pd.DataFrame:
     """MATLAB's ``multcompare(stats)`` after ``kruskalwallis``: Tukey-Kramer on mean ranks.
 
+    ``groups``: group name -> its observations (at least two non-empty groups).
+
     All observations are ranked together (mid-ranks for ties); group i has mean rank R_i and
     size n_i. For each pair, se = sqrt(sigma^2 (1/n_a + 1/n_b)) with the tie-corrected
     sigma^2 of :func:`kruskal_rank_variance`, q = sqrt(2) ``|R_a - R_b|`` / se, and

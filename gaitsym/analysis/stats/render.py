@@ -41,7 +41,8 @@ _LATEX_HEADERS: dict[str, str] = {
 
 
 def metric_header(metric: str) -> str:
-    """Plain-text column header, e.g. ``SAP_fle (deg)``."""
+    """Plain-text column header of a ``metric`` name (:data:`gaitsym.vocabulary.METRICS`),
+    e.g. ``SAP_fle (deg)``."""
     unit = METRIC_UNITS[metric]
     return f"{metric} ({unit})" if unit else metric
 
@@ -212,8 +213,8 @@ def _left_out_text(report: StatsReport, metric: str) -> str:
 
 
 def render_significance_summary(report: StatsReport, method: str = DEFAULT_POSTHOC) -> str:
-    """One line per metric: Kruskal-Wallis H, p and the pairs ``method`` flags significant
-    (with the n per condition when they differ and the conditions left out of the tests)."""
+    """One line per metric of ``report`` (:class:`StatsReport`): Kruskal-Wallis H, p and the
+    pairs the post-hoc ``method`` (default :data:`DEFAULT_POSTHOC`) flags significant (with the n per condition when they differ and the conditions left out of the tests)."""
     lines = [f"Significance (alpha = {report.alpha:g}; Kruskal-Wallis, post-hoc {method}):"]
     kw = report.tests[report.tests["test"] == TEST_KRUSKAL].set_index("metric")
     for m in report.metrics:
@@ -236,8 +237,8 @@ def render_significance_summary(report: StatsReport, method: str = DEFAULT_POSTH
 
 
 def render_design(report: StatsReport) -> str:
-    """The conditions (order, labels, reference), n per condition and the complete subjects,
-    as Markdown lines."""
+    """The conditions (order, labels, reference), n per condition and the complete subjects
+    of a ``report`` (:class:`StatsReport`), as Markdown lines."""
     conds = report.conditions
     n = report.n_per_condition()
     out = ["| condition | label | subjects (n) | |", "|---|---|---|---|"]
@@ -257,7 +258,7 @@ def render_design(report: StatsReport) -> str:
 
 
 def render_report_markdown(report: StatsReport) -> str:
-    """The full readable report: the design (conditions, n), Table I, every test (statistic,
+    """The full readable ``report`` (:class:`StatsReport`) as Markdown: the design (conditions, n), Table I, every test (statistic,
     df, p, effect size), every post-hoc p of every method, what was left out, and the notes."""
     out = ["# gaitsym stats report", "", "## Conditions", "", render_design(report)]
     out += ["## Table I (mean ± SD, SD with ddof = 1)", ""]
@@ -306,8 +307,9 @@ def render_report_markdown(report: StatsReport) -> str:
 
 
 def render_values_csv(values: pd.DataFrame) -> str:
-    """Per-subject values in the long format :func:`~gaitsym.analysis.stats.values.read_values_csv` reads back
-    (floats written with round-trip precision)."""
+    """Per-subject ``values`` (long format: subject, condition, metric, value) as CSV text
+    that :func:`~gaitsym.analysis.stats.values.read_values_csv` reads back (floats written
+    with round-trip precision)."""
     return values.loc[:, list(VALUE_COLUMNS)].to_csv(
         index=False, lineterminator="\n", float_format="%.17g"
     )
@@ -318,7 +320,8 @@ REPORT_FILES: tuple[str, ...] = ("table1.csv", "table1.tex", "stats.json", "stat
 
 
 def write_report(report: StatsReport, out_dir: str | os.PathLike[str]) -> list[Path]:
-    """Write :data:`REPORT_FILES` into ``out_dir`` (created if needed), each atomically."""
+    """Write :data:`REPORT_FILES` of ``report`` (:class:`StatsReport`) into ``out_dir``
+    (created if needed), each atomically; returns their paths."""
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)

@@ -205,7 +205,8 @@ def _json_scalar(v: Any) -> Any:
 
 
 def describe(values: pd.DataFrame, conditions: Conditions | None = None) -> pd.DataFrame:
-    """Mean, SD (ddof = 1), n and SEM per metric and condition of validated values.
+    """Mean, SD (ddof = 1), n and SEM per metric and condition of validated ``values`` (the
+    long format of :func:`validate_values`).
 
     One row per metric present and every condition of ``conditions`` (default: the paper's
     four), in Table I order and the declared order; a condition without values has n = 0 and
@@ -495,6 +496,7 @@ def analyze(
     out before (e.g. trials that could not be analysed); they are carried into the report.
     ``every_condition``: as in :func:`validate_values` (a caller that skipped trials may pass
     False: a condition left without values is then reported like one with one subject).
+    ``alpha`` (default 0.05): the significance level of every test and post-hoc flag.
     """
     if not (isinstance(alpha, (int, float)) and 0.0 < float(alpha) < 1.0):
         raise InputError(f"alpha must be in (0, 1), found {alpha!r}")

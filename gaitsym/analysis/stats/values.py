@@ -32,6 +32,9 @@ def validate_values(
 ) -> pd.DataFrame:
     """Check a long-format table and return a clean copy.
 
+    ``values``: the table; ``source``: what to call it in messages (a file name; default
+    ``"values"``).
+
     Every problem is collected and raised at once as one :class:`InputError`: missing
     columns, empty subject names, condition names not among ``conditions`` (default: the
     paper's four, :data:`~gaitsym.analysis.conditions.DEFAULT_CONDITIONS`), unknown metric
@@ -127,7 +130,7 @@ def validate_values(
 def read_values_csv(
     path: str | os.PathLike[str], conditions: Conditions | None = None
 ) -> pd.DataFrame:
-    """Read and validate a long-format CSV (``subject,condition,metric,value``).
+    """Read and validate a long-format CSV (``subject,condition,metric,value``) at ``path``.
 
     Problems are reported with the file's line numbers (the header is line 1). Extra
     columns are ignored. ``conditions``: as in :func:`validate_values`. Returns what

@@ -33,7 +33,8 @@ from gaitsym.vocabulary import AVERAGING, METRICS, PHASE_SOURCES
 
 
 class BadTrialsError(InputError):
-    """Trials that could not be analysed (``bad``: every one, each with its reason)."""
+    """Trials that could not be analysed (``bad``: every one, each with its reason) in the
+    study at ``source`` (its folder or manifest, as the message names it)."""
 
     def __init__(self, source: str, bad: tuple[BadTrial, ...]) -> None:
         self.source = source
@@ -69,7 +70,15 @@ def _reason(exc: BaseException) -> str:
 
 @dataclass(frozen=True)
 class SubjectResult:
-    """What :func:`compute_subject` found for one subject (problems collected, not raised)."""
+    """What :func:`compute_subject` found for one subject (problems collected, not raised).
+
+    - ``subject``: its id; ``impaired_side``: ``"left"`` or ``"right"``;
+    - ``details``: condition -> its metrics (:func:`gaitsym.analysis.metrics.condition_metrics`);
+    - ``curves``: every trial's hip-angle cycles on the common phase grid, with a condition
+      column; ``trials``: one row per trial (where it is, its impaired-side tau_hip);
+    - ``bad``: the trials, conditions or logs that could not be used (:class:`BadTrial`);
+      ``warnings``: cells computed but suspect, one line each.
+    """
 
     subject: str
     impaired_side: str
@@ -82,7 +91,15 @@ class SubjectResult:
 
 @dataclass(frozen=True)
 class StudyResult:
-    """Per subject x condition metrics (``table``: one row each, HPI included)."""
+    """Per subject x condition metrics (``table``: one row each, HPI included).
+
+    - ``root``: the study's folder or manifest; ``phase_source``, ``averaging``: as computed
+      (:func:`compute_study`); ``options``: every option that ran;
+    - ``curves``: every trial's hip-angle cycles on the common phase grid (subject, condition,
+      side); ``trials``: one row per trial analysed;
+    - ``session``: the :class:`~gaitsym.analysis.study.session.SessionData` of ``compute_study(session_subject=...)``, else
+      None; ``conditions``: the conditions in order, with the reference of HPI.
+    """
 
     root: str
     phase_source: str
@@ -150,6 +167,10 @@ def compute_subject(
     without a usable stride, a condition without a usable stride of a side over all its
     trials, a condition without a kinetics-usable stride of the impaired side (its HPI), a
     session log that cannot be read. What is left is computed.
+
+    ``spec``: the subject (from :func:`~gaitsym.analysis.study.layout.discover_study` or a
+    manifest). ``phase_source``, ``averaging``, ``n_s``, ``use_logs`` and ``model``: as in
+    :func:`compute_study`.
     """
     from gaitsym.biomech.trial import analyse_trial
 
@@ -287,7 +308,11 @@ def trial_control(
     ticks: pd.DataFrame, spring: Any, start_ns: int, duration_s: float, margin_s: float = 2.0
 ) -> pd.DataFrame:
     """:func:`gaitsym.analysis.metrics.controller_phase_frame` of the ticks around one trial (its
-    duration +- ``margin_s``), so the cost does not grow with the session's length."""
+    duration +- ``margin_s``), so the cost does not grow with the session's length.
+
+    ``ticks``: the session log's controller ticks; ``spring``: its SEA spring curve (for the
+    exoskeleton torque); ``start_ns``: the log time of the trial's first frame (ns);
+    ``duration_s``: the trial's length (s)."""
     margin = int(margin_s * 1e9)
     stamp = ticks["stamp_ns"].to_numpy()
     i0, i1 = np.searchsorted(stamp, [start_ns - margin, start_ns + int(duration_s * 1e9) + margin])
@@ -336,7 +361,18 @@ def compute_study(
     then the rest is computed and :attr:`StudyResult.skipped` lists what was left out. HPI is
     relative to ``study.conditions.reference``. With ``session_subject``, that subject's
     session log is also read (in the same worker pool) into ``StudyResult.session``
-    (:func:`load_session` with the participation)."""
+    (:func:`load_session` with the participation), ``session`` (default 2) being the session
+    number of that log. ``progress(done, total)`` is called as subjects finish.
+
+    ``phase_source``: the gait phase of TAP and SI_TOA, ``"mocap"`` (each leg's heel strikes,
+    default) or ``"controller"`` (the logged corrected phase varphi, eq. 14; needs the session
+    logs). ``averaging``: ``"strides"`` (the mean over every stride, default) or ``"rolling"``
+    (running means over ``n_s`` consecutive strides, eqs. 15-16; ``n_s`` default 3).
+    ``use_logs`` (default True): read the session logs also for the mocap phase, for the
+    exoskeleton's torque behind the human-only hip moment (HPI_human). ``model``: the
+    processing model of :func:`gaitsym.biomech.trial.analyse_trial` (``"filtered"`` default,
+    or ``"pig"``).
+    """
     if phase_source not in PHASE_SOURCES:
         raise InputError(
             f"phase source {phase_source!r}: expected one of {', '.join(PHASE_SOURCES)}"
@@ -452,8 +488,8 @@ def _left_out(table: pd.DataFrame, reference: str, bad: tuple[BadTrial, ...]) ->
 
 
 def values_long(table: pd.DataFrame) -> pd.DataFrame:
-    """The seven Table I metrics of a metrics table as long-format rows (subject, condition,
-    metric, value), in the order of :mod:`gaitsym.analysis.stats`; undefined (non-finite)
+    """The seven Table I metrics of a metrics ``table`` (:attr:`StudyResult.table`) as
+    long-format rows (subject, condition, metric, value), in the order of :mod:`gaitsym.analysis.stats`; undefined (non-finite)
     values are left out (:attr:`StudyResult.left_out` names them)."""
     rows = [
         (r["subject"], r["condition"], m, float(r[m]))

@@ -67,7 +67,7 @@ LEFT_OUT: tuple[str, ...] = (LEFT_OUT_TRIAL, LEFT_OUT_CONDITION, LEFT_OUT_HPI, L
 
 @dataclass(frozen=True)
 class Unused:
-    """A file or folder of the study that is not used, and why."""
+    """A file or folder of the study that is not used (``path``), and why (``reason``)."""
 
     path: str
     reason: str
@@ -80,6 +80,9 @@ class Unused:
 @dataclass(frozen=True)
 class BadTrial:
     """A trial (or a subject's condition, or its HPI) that cannot be analysed, and why.
+
+    ``subject`` and ``condition`` name where it belongs, ``trial`` the file (empty when a
+    whole condition is meant), ``reason`` says why, in one line.
 
     ``left_out`` (:data:`LEFT_OUT`) is what skipping it takes out: the trial, the subject's
     whole condition (e.g. no usable stride of a side over all its trials), the condition's
@@ -108,7 +111,8 @@ class BadTrial:
 
 
 class StudyProblemsError(InputError):
-    """The problems that stop a study (one line each) and what was found unused meanwhile."""
+    """The problems that stop a study (``message``: one line each) and what was found unused
+    meanwhile (``unused``: :class:`Unused` entries)."""
 
     def __init__(self, message: str, unused: Sequence[Unused] = ()) -> None:
         super().__init__(message)
@@ -117,7 +121,8 @@ class StudyProblemsError(InputError):
 
 @dataclass(frozen=True)
 class SessionSpec:
-    """One session log of a subject."""
+    """One session log of a subject: ``session`` (its number, 1 or 2 in the paper's protocol)
+    and ``log`` (the MCAP file, None when the study lists the session without its log)."""
 
     session: int
     log: Path | None
@@ -125,7 +130,11 @@ class SessionSpec:
 
 @dataclass(frozen=True)
 class TrialSpec:
-    """One motion-capture trial (or a window of one) assigned to a condition."""
+    """One motion-capture trial (or a window of one) assigned to a condition.
+
+    ``condition``: the condition's name; ``path``: the C3D file; ``rel``: how messages name
+    it (relative to the study); ``session``: the session it was recorded in (None: unknown);
+    ``protocol_phase``: the protocol phase it records (protocol.json, empty when unknown)."""
 
     condition: str
     path: Path
@@ -142,7 +151,9 @@ class TrialSpec:
 
 @dataclass(frozen=True)
 class SubjectSpec:
-    """One validated subject: the subject values, its trials and its session logs.
+    """One validated subject: the subject values (``subject``, a
+    :class:`gaitsym.biomech.subject.Subject`), its ``trials`` (:class:`TrialSpec`) and its
+    session logs (``sessions``, :class:`SessionSpec`).
 
     ``folder`` is the subject folder (folder layout) or the manifest's folder (``manifest``
     is then the manifest file)."""
@@ -177,9 +188,11 @@ class SubjectSpec:
 
 @dataclass(frozen=True)
 class Study:
-    """A validated study: its subjects (folder-name or manifest order), its conditions,
-    what is not used (:class:`Unused`) and the trials known to be bad before computing
-    (:class:`BadTrial`, e.g. not a C3D file)."""
+    """A validated study: its ``subjects`` (:class:`SubjectSpec`, folder-name or manifest
+    order), its ``conditions``, what is not used (``unused``, :class:`Unused`) and the trials
+    known to be bad before computing (``bad``, :class:`BadTrial`, e.g. not a C3D file).
+    ``root`` is the study folder (for a manifest, its folder); ``manifest`` the manifest
+    file, or None for the folder layout."""
 
     root: Path
     subjects: tuple[SubjectSpec, ...]
@@ -626,6 +639,9 @@ def discover_study(
     conditions study.toml declares (``[conditions]``); without either, study.toml's or the
     paper's four. Files and folders that are not used are listed in :attr:`Study.unused`,
     trials that are not C3D files in :attr:`Study.bad`; a subject may lack conditions.
+
+    ``root``: the study folder (docs/study-layout.md). ``phase_source``: the gait phase the study will be computed with (``"mocap"``, default, or
+    ``"controller"``: then every trial needs its session log and synchronisation, checked here).
     """
     if phase_source not in PHASE_SOURCES:
         raise InputError(

@@ -75,7 +75,8 @@ def _text(v: Any) -> str:
 
 
 def read_manifest(path: str | os.PathLike[str]) -> pd.DataFrame:
-    """Read a manifest CSV as text (index = the file's line numbers, header = line 1).
+    """Read the manifest CSV at ``path`` as text (index = the file's line numbers, header =
+    line 1).
 
     Column names are matched without case and surrounding spaces; the checks are
     :func:`study_from_manifest`'s."""
@@ -159,6 +160,9 @@ def study_from_manifest(
     DataFrame). Every problem is collected into one InputError naming its row; columns that
     are not manifest columns are listed in :attr:`Study.unused`, trials that are not C3D
     files in :attr:`Study.bad`.
+
+    ``manifest``: the table (or its CSV file). ``phase_source``: the gait phase the study will be computed with (``"mocap"``, default, or
+    ``"controller"``: then every trial needs its session log and synchronisation, checked here).
     """
     if phase_source not in PHASE_SOURCES:
         raise InputError(

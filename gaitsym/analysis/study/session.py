@@ -18,7 +18,13 @@ from gaitsym.errors import InputError
 
 @dataclass(frozen=True)
 class SessionData:
-    """A session log's episode trace, BO observations and BO configuration."""
+    """A session log's episode trace, BO observations and BO configuration.
+
+    ``subject``: the subject id; ``session``: the session number; ``log``: the MCAP file;
+    ``trace``: one row per episode (:func:`gaitsym.analysis.metrics.episode_trace`, plus
+    ``tau_hip_nm_per_kg`` where a trial recorded the episode); ``bo``: the logged BoEpisode
+    messages, one row each; ``bayesopt``: the session controller's
+    :class:`~gaitsym.control.bayesopt.BayesOptConfig`."""
 
     subject: str
     session: int
@@ -35,7 +41,8 @@ def load_session(
     *,
     last_cycles: int | None = None,
 ) -> SessionData:
-    """Read one session log of ``spec`` into an episode trace.
+    """Read one session log of ``spec`` into an episode trace; ``session``: which (default 2,
+    the session with the optimisation).
 
     Episode boundaries come from protocol.json's ``episodes`` (ticks) when present, else the
     ticks' HIL episode numbers. ``trials`` (``StudyResult.trials``) adds the participation
@@ -76,9 +83,11 @@ def load_session(
 
 
 def with_participation(session: SessionData, trials: pd.DataFrame) -> SessionData:
-    """The session with ``tau_hip_nm_per_kg`` per episode: the impaired side's mean peak hip
-    flexion moment of the trial (``StudyResult.trials``) that recorded the episode (matched
-    by session, protocol phase and episode index; NaN for episodes without a trial)."""
+    """The ``session`` (:class:`SessionData`) with ``tau_hip_nm_per_kg`` per episode: the
+    impaired side's mean peak hip flexion moment of the trial (in ``trials``,
+    :attr:`~gaitsym.analysis.study.compute.StudyResult.trials`) that recorded the episode
+    (matched by session, protocol phase and episode index; NaN for episodes without a
+    trial)."""
     from dataclasses import replace
 
     trace = session.trace.copy()
@@ -95,7 +104,10 @@ def with_participation(session: SessionData, trials: pd.DataFrame) -> SessionDat
 def session_landscapes(
     session: SessionData, hil_episodes: Sequence[int] | None = None, grid_points: int = 41
 ) -> list[dict[str, Any]]:
-    """The GP objective and EI landscapes the optimiser saw at chosen HIL episodes.
+    """The GP objective and EI landscapes the optimiser saw at chosen HIL episodes of
+    ``session`` (:class:`SessionData`): ``hil_episodes`` (default below), each on a
+    ``grid_points`` x ``grid_points`` grid of (K_theta, K_varphi) over the search region
+    (default 41).
 
     At HIL episode j the GP is fitted to the observations of episodes 0..j (exactly as the
     controller refits it, :meth:`gaitsym.control.bayesopt.BayesianOptimizer.landscape`);
