@@ -17,10 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from gaitsym.analysis import plots
-from gaitsym.fileio import write_bytes_atomic
-from gaitsym.sim.calibration import objective_landscape
-from gaitsym.sim.subject import draw_subject
+from gaitsym.analysis import objective_landscape_figure
+from gaitsym.sim import draw_subject, objective_landscape
 
 
 def main(argv: list[str]) -> int:
@@ -31,11 +29,9 @@ def main(argv: list[str]) -> int:
     frame = objective_landscape(
         subject, np.linspace(0.5, 2.0, 4), np.linspace(0.0, 1.5, 3), windows=1
     )
-    write_bytes_atomic(
-        out / "landscape.csv", frame.to_csv(index=False, float_format="%.6g").encode()
-    )
+    frame.to_csv(out / "landscape.csv", index=False, float_format="%.6g")
     best = frame.loc[frame.objective.idxmax()]
-    plots.objective_landscape_figure(
+    objective_landscape_figure(
         frame,
         title=f"{subject.subject_id} (seed 1): best K_theta {best.k_theta:.2f}, K_varphi {best.k_varphi:.2f}",
         path_stem=out / "landscape",

@@ -2,10 +2,10 @@
 
     python examples/replay_session.py [LOG.mcap] [OUT_DIR]
 
-Without LOG.mcap the session-2 log of the first subject of data/cohort is used when it
-exists; otherwise a 150 s synthetic HIL session (gaitsym.hardware.synthetic: a waveform,
-not a person) is recorded into OUT_DIR first. Writes replay_ticks.parquet and
-replay.png/.pdf into OUT_DIR (default ./replay_out).
+Without LOG.mcap the first session log shipped in data/cohort is used (a session-2 log,
+with the Bayesian optimisation, when there is one). Writes replay_ticks.parquet and
+replay.png/.pdf into OUT_DIR (default ./replay_out). Only the public API is used
+(tests/public_api.py says what that is).
 """
 
 from __future__ import annotations
@@ -15,29 +15,25 @@ from pathlib import Path
 
 import pandas as pd
 
-from gaitsym.analysis import plots
-from gaitsym.replay import replay_log
+import gaitsym
+from gaitsym.analysis import replay_figure
 
 
-def default_log(out: Path) -> Path:
+def default_log() -> Path:
     cohort = Path(__file__).resolve().parents[1] / "data" / "cohort"
-    logs = sorted(cohort.glob("*/sessions/S2.mcap"))
-    if logs:
-        return logs[0]
-    from gaitsym.synthetic import record_synthetic_session
-
-    path = out / "synthetic_session.mcap"
-    record_synthetic_session(path, duration_s=150.0, atomic=True)
-    return path
+    logs = sorted(cohort.glob("*/sessions/*.mcap"), key=lambda p: (p.stem != "S2", str(p)))
+    if not logs:
+        raise SystemExit(f"no session log under {cohort}/*/sessions/; give LOG.mcap")
+    return logs[0]
 
 
 def main(argv: list[str]) -> int:
     out = Path(argv[2]) if len(argv) > 2 else Path("replay_out")
     out.mkdir(parents=True, exist_ok=True)
-    log = Path(argv[1]) if len(argv) > 1 and argv[1] else default_log(out)
+    log = Path(argv[1]) if len(argv) > 1 and argv[1] else default_log()
 
     table = out / "replay_ticks.parquet"
-    result = replay_log(log, table_path=table)  # verified, bit-for-bit replay
+    result = gaitsym.replay_log(log, table_path=table)  # verified, bit-for-bit replay
     ticks = pd.read_parquet(table)
     episodes = pd.DataFrame(
         [
@@ -51,7 +47,7 @@ def main(argv: list[str]) -> int:
             for e in result.episodes
         ]
     )
-    plots.replay_figure(
+    replay_figure(
         ticks,
         episodes,
         title=f"{log.name}: replay verdict {result.verdict}",

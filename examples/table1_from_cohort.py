@@ -12,7 +12,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from gaitsym.analysis import plots, stats, study
+from gaitsym.analysis import hip_angle_figure, stats, study, table1_bar_figure
 
 
 def main(argv: list[str]) -> int:
@@ -32,14 +32,14 @@ def main(argv: list[str]) -> int:
     (out / "table1.md").write_text(table_md + "\n" + stats.render_significance_summary(report))
     (out / "table1.tex").write_text(stats.render_table1(report.summary, "latex"))
     result.table.to_csv(out / "metrics.csv", index=False)
-    plots.table1_bar_figure(
+    table1_bar_figure(
         report.summary,
         report.posthoc,
         report.values,
         alpha=report.alpha,
         path_stem=out / "table1_bars",
     )
-    plots.hip_angle_figure(result.curves, result.phase_source, path_stem=out / "hip_angles")
+    hip_angle_figure(result.curves, result.phase_source, path_stem=out / "hip_angles")
     print(table_md)
     print(
         f"wrote {out}/table1.md, table1.tex, metrics.csv, table1_bars.png/.pdf, hip_angles.png/.pdf"

@@ -1,6 +1,9 @@
-"""Every script in examples/ runs (in a temporary output folder) and writes what it says.
+"""Every script in examples/ uses only the public API, runs (in a temporary output folder)
+and writes what it says.
 
-Examples that need data/cohort are skipped while it is absent.
+The public API is what tests/public_api.py defines (``gaitsym``'s and every sub-package's
+``__all__``), checked on the script's syntax tree. Examples that need data/cohort are
+skipped while it is absent.
 """
 
 from __future__ import annotations
@@ -11,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.slow  # end to end: simulated sessions and studies
+from tests.public_api import private_uses
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -30,7 +33,8 @@ EXPECTED = {
             "hip_angles.png",
         ),
     ),
-    "replay_session.py": (False, ("replay_ticks.parquet", "replay.png", "replay.pdf")),
+    "replay_session.py": (True, ("replay_ticks.parquet", "replay.png", "replay.pdf")),
+    "tutorial.py": (True, ("table1.md",)),
     "objective_landscape.py": (False, ("landscape.csv", "landscape.png", "landscape.pdf")),
 }
 
@@ -39,6 +43,13 @@ def test_every_example_is_listed():
     assert sorted(p.name for p in EXAMPLES.glob("*.py")) == sorted(EXPECTED)
 
 
+@pytest.mark.parametrize("script", sorted(EXPECTED))
+def test_example_uses_only_the_public_api(script):
+    path = EXAMPLES / script
+    assert private_uses(path.read_text(encoding="utf-8"), str(path)) == []
+
+
+@pytest.mark.slow  # end to end: replays, simulated sessions and studies
 @pytest.mark.parametrize("script", sorted(EXPECTED))
 def test_example_runs(script, tmp_path):
     needs_cohort, files = EXPECTED[script]
@@ -55,3 +66,7 @@ def test_example_runs(script, tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     for name in files:
         assert (out / name).stat().st_size > 0, name
+    if script == "tutorial.py":  # Table I of data/cohort, as the golden file has it
+        golden = ROOT / "tests" / "golden" / "cohort_table1.md"
+        assert (out / "table1.md").read_text(encoding="utf-8") == golden.read_text(encoding="utf-8")
+        assert "verdict match" in proc.stdout
