@@ -19,19 +19,25 @@ from those (results, their methods and fields) may be used freely; other librari
 from __future__ import annotations
 
 import ast
+import functools
 import importlib
 import pkgutil
 
 import gaitsym
 
 
-def public_packages() -> list[str]:
-    """``gaitsym`` and every sub-package whose ``__init__`` defines ``__all__``."""
+@functools.cache
+def _walk() -> tuple[str, ...]:
     found = ["gaitsym"]
     for info in pkgutil.walk_packages(gaitsym.__path__, "gaitsym."):
         if info.ispkg and "__all__" in vars(importlib.import_module(info.name)):
             found.append(info.name)
-    return sorted(found)
+    return tuple(sorted(found))
+
+
+def public_packages() -> list[str]:
+    """``gaitsym`` and every sub-package whose ``__init__`` defines ``__all__``."""
+    return list(_walk())
 
 
 def _names(package: str) -> set[str]:
