@@ -113,7 +113,7 @@ class ControllerConfig:
     """The whole controller configuration (loads from / saves to TOML, docs/parameters.md).
 
     One field per stage of the paper's Fig. 2, each a frozen config checked on creation
-    (``section.key`` in TOML and in ``--set``)."""
+    (its fields are ``section.key`` in TOML and in overrides)."""
 
     impaired_side: str = "left"
     """The assisted (impaired) leg, ``"left"`` or ``"right"``; the other is the healthy one."""
@@ -127,21 +127,21 @@ class ControllerConfig:
     max_sample_age_s: float = 0.05
     """A sample older than this at a tick counts as missing (no torque from stale data)."""
     oscillator: OscillatorConfig = field(default_factory=OscillatorConfig)
-    """Stage 1, the adaptive oscillators (eqs. 1-7, or the robust form)."""
+    """The adaptive oscillators (eqs. 1-7, or the robust form)."""
     sync: SyncConfig = field(default_factory=SyncConfig)
-    """Stage 2, the landmark detector and phase synchronisation."""
+    """The landmark detector and phase synchronisation (eqs. 8-14)."""
     asymmetry: AsymmetryConfig = field(default_factory=AsymmetryConfig)
-    """Stage 3, the asymmetry analysis over the last N_s strides."""
+    """The asymmetry analysis over the last N_s strides (eqs. 15-18)."""
     assist: AssistConfig = field(default_factory=AssistConfig)
-    """Stage 4, the assistive torque curve and its ILC (F_mag, varphi_start)."""
+    """The assistive torque: ILC of F_mag and varphi_start, the torque curve (eqs. 19-24)."""
     sea: SeaConfig = field(default_factory=SeaConfig)
-    """Stage 5, the nSEA torque loop (tau_d -> tau_m)."""
+    """The nSEA torque loop, tau_d -> tau_m (eqs. 25-26)."""
     objective: ObjectiveConfig = field(default_factory=ObjectiveConfig)
-    """The HIL objective O_AAN scored per episode."""
+    """The HIL objective O_AAN scored per episode (eqs. 27-29, 42)."""
     bayesopt: BayesOptConfig = field(default_factory=BayesOptConfig)
-    """The Bayesian optimiser that proposes (K_theta, K_varphi)."""
+    """The Bayesian optimiser that proposes (K_theta, K_varphi) over region A (section III-B)."""
     hil: HilConfig = field(default_factory=HilConfig)
-    """The human-in-the-loop schedule: episodes, their length, the initial design."""
+    """The human-in-the-loop schedule: episodes, their length, the initial design (III-C)."""
 
     def __post_init__(self) -> None:
         # mypyc: an untyped view, so a wrongly typed field reaches the checks below

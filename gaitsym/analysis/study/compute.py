@@ -74,8 +74,8 @@ class SubjectResult:
 
     - ``subject``: its id; ``impaired_side``: ``"left"`` or ``"right"``;
     - ``details``: condition -> its metrics (:func:`gaitsym.analysis.metrics.condition_metrics`);
-    - ``curves``: every trial's hip-angle cycles on the common phase grid, with a condition
-      column; ``trials``: one row per trial (where it is, its impaired-side tau_hip);
+    - ``curves``: every trial's hip-angle cycles on the common phase grid, with subject,
+      condition and role (impaired or healthy) columns; ``trials``: one row per trial (where it is, its impaired-side tau_hip);
     - ``bad``: the trials, conditions or logs that could not be used (:class:`BadTrial`);
       ``warnings``: cells computed but suspect, one line each.
     """
@@ -95,8 +95,8 @@ class StudyResult:
 
     - ``root``: the study's folder or manifest; ``phase_source``, ``averaging``: as computed
       (:func:`compute_study`); ``options``: every option that ran;
-    - ``curves``: every trial's hip-angle cycles on the common phase grid (subject, condition,
-      side); ``trials``: one row per trial analysed;
+    - ``curves``: every trial's hip-angle cycles on the common phase grid (with subject,
+      condition, side and role columns); ``trials``: one row per trial analysed;
     - ``session``: the :class:`~gaitsym.analysis.study.session.SessionData` of ``compute_study(session_subject=...)``, else
       None; ``conditions``: the conditions in order, with the reference of HPI.
     """

@@ -133,8 +133,9 @@ class TrialSpec:
     """One motion-capture trial (or a window of one) assigned to a condition.
 
     ``condition``: the condition's name; ``path``: the C3D file; ``rel``: how messages name
-    it (relative to the study); ``session``: the session it was recorded in (None: unknown);
-    ``protocol_phase``: the protocol phase it records (protocol.json, empty when unknown)."""
+    it (relative to the subject folder, or as the manifest writes it); ``session``: the
+    session it was recorded in (None: unknown); ``protocol_phase``: the protocol phase it
+    records (protocol.json, empty when unknown)."""
 
     condition: str
     path: Path
@@ -191,8 +192,8 @@ class Study:
     """A validated study: its ``subjects`` (:class:`SubjectSpec`, folder-name or manifest
     order), its ``conditions``, what is not used (``unused``, :class:`Unused`) and the trials
     known to be bad before computing (``bad``, :class:`BadTrial`, e.g. not a C3D file).
-    ``root`` is the study folder (for a manifest, its folder); ``manifest`` the manifest
-    file, or None for the folder layout."""
+    ``root`` is the study folder (for a manifest, the folder its relative paths are relative
+    to); ``manifest`` the manifest file, or None for the folder layout."""
 
     root: Path
     subjects: tuple[SubjectSpec, ...]
