@@ -154,7 +154,7 @@ def render(result: Any) -> str:
                 f"{head}: {r['verdict']}, {r['ticks']} ticks, mean |e_theta_fle| "
                 f"{_num(r['mean_abs_e_theta_fle_deg'])} deg, |e_varphi_fle| "
                 f"{_num(r['mean_abs_e_varphi_fle'])}, BO K_theta {_num(r['bo_k_theta'])} "
-                f"K_varphi {_num(r['bo_k_phi'])}"
+                f"K_varphi {_num(r['bo_k_varphi'])}"
                 + (
                     f" after {r['bo_episodes_to_stop']} episodes"
                     if r["bo_episodes_to_stop"]

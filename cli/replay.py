@@ -88,7 +88,12 @@ def run(args: argparse.Namespace) -> int:
     progress = Progress("replaying", enabled=not args.quiet)
     try:
         result = replay_file(
-            Path(args.file), options, table_path=args.table, out_path=args.out, progress=progress
+            Path(args.file),
+            options,
+            table_path=args.table,
+            out_path=args.out,
+            progress=progress,
+            keep_ticks=False,
         )
     finally:
         progress.close()
@@ -186,13 +191,13 @@ def render_summary(result) -> str:
         if opt.converged:
             lines.append(
                 f"optimum    stopped after {opt.episodes} episodes ({opt.gait_cycles} gait cycles, "
-                f"{opt.duration_s / 60:.1f} min): K_theta {opt.k_theta:.3f} N m/deg, K_varphi {opt.k_phi:.3f}"
+                f"{opt.duration_s / 60:.1f} min): K_theta {opt.k_theta:.3f} N m/deg, K_varphi {opt.k_varphi:.3f}"
             )
         else:
             lines.append(
                 f"optimum    not reached within the log ({opt.episodes} episodes, {opt.gait_cycles} "
                 f"gait cycles, {opt.duration_s / 60:.1f} min); current K_theta {opt.k_theta:.3f}, "
-                f"K_varphi {opt.k_phi:.3f}"
+                f"K_varphi {opt.k_varphi:.3f}"
             )
     sf = result.stride_frequency_hz
     lines.append(f"strides    left {sf['left']:.3f} Hz, right {sf['right']:.3f} Hz at the end")

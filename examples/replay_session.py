@@ -4,7 +4,8 @@
 
 Without LOG.mcap the session-2 log of the first subject of data/cohort is used when it
 exists; otherwise a 150 s synthetic HIL session (gaitsym.hardware.synthetic: a waveform,
-not a person) is recorded into OUT_DIR first. Writes replay_ticks.parquet and
+not a person) is recorded into OUT_DIR first. The replayed ticks and episodes come back in
+memory (``result.tick_table``, ``result.episode_table``: pandas DataFrames); writes
 replay.png/.pdf into OUT_DIR (default ./replay_out).
 """
 
@@ -13,10 +14,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import pandas as pd
-
+import gaitsym
 from gaitsym.analysis import plots
-from gaitsym.replay import replay_log
 
 
 def default_log(out: Path) -> Path:
@@ -36,21 +35,9 @@ def main(argv: list[str]) -> int:
     out.mkdir(parents=True, exist_ok=True)
     log = Path(argv[1]) if len(argv) > 1 and argv[1] else default_log(out)
 
-    table = out / "replay_ticks.parquet"
-    result = replay_log(log, table_path=table)  # verified, bit-for-bit replay
-    ticks = pd.read_parquet(table)
-    episodes = pd.DataFrame(
-        [
-            {
-                "index": e.index,
-                "k_theta": e.k_theta,
-                "k_varphi": e.k_varphi,
-                "objective": e.objective,
-                "phase": e.phase,
-            }
-            for e in result.episodes
-        ]
-    )
+    result = gaitsym.replay_log(log)  # verified, bit-for-bit replay
+    ticks = result.tick_table  # one row per replayed tick (the columns of --table)
+    episodes = result.episode_table  # one row per HIL episode
     plots.replay_figure(
         ticks,
         episodes,
@@ -61,7 +48,7 @@ def main(argv: list[str]) -> int:
         f"{log}: {result.ticks} ticks, {result.duration_s:.1f} s, verdict {result.verdict}, "
         f"{len(result.episodes)} episodes"
     )
-    print(f"wrote {table} and {out}/replay.png/.pdf")
+    print(f"wrote {out}/replay.png/.pdf")
     return 0 if result.verdict in ("match", "open-loop") else 1
 
 

@@ -6,6 +6,8 @@ the analysis, the plots and the command line can all use it without loading pand
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 SIDES: tuple[str, ...] = ("left", "right")
 """The two legs, in the order every per-side table uses."""
 
@@ -69,3 +71,14 @@ CONTROL_RATE_HZ = 250
 
 CONTROL_PERIOD_NS = 1_000_000_000 // CONTROL_RATE_HZ
 """One control period in nanoseconds (4 ms)."""
+
+
+ProgressFn = Callable[[int, "int | None"], None]
+"""The one shape of every ``progress`` callback in gaitsym: ``progress(done, total)``.
+
+``done`` is the work finished so far and ``total`` the whole (None when it is not known),
+in the unit the function's docstring names: bytes read of the input's bytes for a replay,
+finished items (succeeded or failed) of all items for a study, a simulation or a batch.
+It is called when ``done`` changes (and once with ``done = 0`` where the total is known
+before any work), from the process that called the function, never concurrently. The
+command line's progress bar (``gaitsym.cli._progress.Progress``) is one."""

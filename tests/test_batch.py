@@ -158,6 +158,8 @@ def _expected_row(j: dict) -> dict:
         "bo_episodes": len(j["episodes"]),
         "bo_converged": None if opt is None else opt["converged"],
         "bo_k_theta": None if opt is None else opt["k_theta"],
+        "bo_k_varphi": None if opt is None else opt["k_varphi"],
+        "bo_k_phi": None if opt is None else opt["k_phi"],
         "asymmetry_gait_cycles": asym["gait_cycles"],
         "mean_abs_e_theta_fle_deg": asym["mean_abs_e_theta_fle_deg"],
         "mean_abs_e_varphi_fle": asym["mean_abs_e_varphi_fle"],

@@ -30,7 +30,7 @@ EXPECTED = {
             "hip_angles.png",
         ),
     ),
-    "replay_session.py": (False, ("replay_ticks.parquet", "replay.png", "replay.pdf")),
+    "replay_session.py": (False, ("replay.png", "replay.pdf")),
     "objective_landscape.py": (False, ("landscape.csv", "landscape.png", "landscape.pdf")),
 }
 

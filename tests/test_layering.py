@@ -113,12 +113,14 @@ def test_the_version_is_written_once():
 
 # Which parts of gaitsym each part may import (docs/architecture.md draws the same layers).
 # Function-level imports count too: a lazy import is still a dependency.
-BASE = {"errors", "vocabulary", "_version", "_lazy"}
+BASE = {"errors", "vocabulary", "_version", "_lazy", "_display"}
 ALLOWED = {
     "errors": set(),
     "vocabulary": set(),
     "_version": set(),
     "_lazy": set(),
+    # the short repr / notebook HTML of every result object (imports nothing of gaitsym)
+    "_display": set(),
     "fileio": {"errors"},
     # runs independent tasks in-process, in local processes or on Dask; knows no task
     "execution": BASE,

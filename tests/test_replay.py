@@ -55,9 +55,13 @@ def test_a_recorded_session_replays_bit_for_bit(session, capsys):
     assert out["verdict"] == "match" and out["first_divergence"] is None
     assert out["ticks"] == 150 * 250 and out["damaged"] is None
     assert abs(out["duration_s"] - 150.0) < 0.01
-    assert len(out["episodes"]) >= 4 and {"index", "k_theta", "k_phi", "objective"} <= set(
-        out["episodes"][0]
-    )
+    assert len(out["episodes"]) >= 4 and {
+        "index",
+        "k_theta",
+        "k_varphi",
+        "k_phi",
+        "objective",
+    } <= set(out["episodes"][0])
     assert abs(out["stride_frequency_hz"]["left"] - 1 / 1.13) < 0.01
     assert out["optimization"]["converged"] is False
     # the HIL schedule started at tick 5000 (20 s): its duration excludes the zero-impedance part

@@ -59,7 +59,8 @@ SUMMARY_COLUMNS: dict[str, str] = {
     "bo_gait_cycles": "int",
     "bo_duration_s": "float",
     "bo_k_theta": "float",
-    "bo_k_phi": "float",
+    "bo_k_varphi": "float",
+    "bo_k_phi": "float",  # deprecated alias of bo_k_varphi
     "asymmetry_gait_cycles": "int",
     **{f"mean_abs_{k}": "float" for k in ASYMMETRY_FIELDS},
 }
@@ -93,7 +94,8 @@ def summary_row(result: ReplayResult) -> dict[str, Any]:
         "bo_gait_cycles": None if opt is None else opt.gait_cycles,
         "bo_duration_s": None if opt is None else opt.duration_s,
         "bo_k_theta": None if opt is None else opt.k_theta,
-        "bo_k_phi": None if opt is None else opt.k_phi,
+        "bo_k_varphi": None if opt is None else opt.k_varphi,
+        "bo_k_phi": None if opt is None else opt.k_varphi,
         "asymmetry_gait_cycles": asym.get("gait_cycles", 0),
         **{f"mean_abs_{k}": asym.get(f"mean_abs_{k}") for k in ASYMMETRY_FIELDS},
     }

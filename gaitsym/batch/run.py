@@ -69,7 +69,7 @@ def replay_item(item: ReplayItem) -> dict[str, Any]:
 
 def _replay_at(where: Path, item: ReplayItem) -> dict[str, Any]:
     try:
-        result = replay_file(where, item.options, extra_overrides=item.overrides)
+        result = replay_file(where, item.options, extra_overrides=item.overrides, keep_ticks=False)
     except GaitsymError as exc:  # name the input as the client knows it, wherever it ran
         raise InputError(str(exc).replace(str(where), item.input)) from None
     damaged = result.damaged

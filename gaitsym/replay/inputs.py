@@ -20,7 +20,8 @@ from gaitsym.control.controller import ControllerConfig
 from gaitsym.errors import InputError
 from gaitsym.replay.open_loop import replay_csv
 from gaitsym.replay.result import ReplayResult
-from gaitsym.replay.verified import ProgressFn, replay_log
+from gaitsym.replay.verified import replay_log
+from gaitsym.vocabulary import ProgressFn
 
 ROSBAG2_METADATA = "metadata.yaml"
 """The file that makes a folder a rosbag2 bag."""
@@ -88,13 +89,22 @@ def replay_file(
     table_path: str | Path | None = None,
     out_path: str | Path | None = None,
     progress: ProgressFn | None = None,
+    keep_ticks: bool = True,
 ) -> ReplayResult:
     """Replay one input: an MCAP log, a CSV of hip angles (``.csv``), a rosbag2 folder or,
     with ``options.map_path``, any ROS 2 / ROS 1 recording.
 
-    ``options`` say how (:class:`ReplayOptions`); ``extra_overrides`` are applied after its
-    overrides (a sweep's combination). ``table_path``, ``out_path`` and ``progress`` are those of
-    :func:`~gaitsym.replay.verified.replay_log`.
+    Parameters
+    ----------
+    path
+        The input.
+    options
+        How it is replayed (:class:`ReplayOptions`; default: the log's configuration).
+    extra_overrides
+        Overrides applied after the options' (a sweep's combination).
+    table_path, out_path, progress, keep_ticks
+        Those of :func:`~gaitsym.replay.verified.replay_log` (``progress`` is not called
+        for a CSV, which is read at once).
     """
     options = options or ReplayOptions()
     p = Path(path)
@@ -113,11 +123,12 @@ def replay_file(
             )
         return replay_csv(
             p,
-            options.config,
-            overrides,
+            config=options.config,
+            overrides=overrides,
             table_path=table_path,
             out_path=out_path,
             impaired_side=options.impaired_side,
+            keep_ticks=keep_ticks,
         )
     if options.map_path is None and p.is_dir():
         if not is_rosbag2(p):
@@ -128,11 +139,12 @@ def replay_file(
         p = _bag_file(p)
     return replay_log(
         p,
-        options.config,
-        overrides,
+        config=options.config,
+        overrides=overrides,
         table_path=table_path,
         out_path=out_path,
         progress=progress,
         map_path=options.map_path,
         impaired_side=options.impaired_side,
+        keep_ticks=keep_ticks,
     )

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -22,22 +21,29 @@ from gaitsym.logs.foreign import ChannelDecoder, FieldPathError, open_source
 from gaitsym.replay.convert import MappedStreams
 from gaitsym.replay.mapping import bind_map, load_map, map_error
 from gaitsym.replay.open_loop import OpenLoopRun, require_side, resolve_config
-from gaitsym.replay.outputs import OpenLoopLogWriter, TableWriter, replay_session_info
+from gaitsym.replay.outputs import OpenLoopLogWriter, replay_session_info, tick_writer
 from gaitsym.replay.result import ReplayResult
+from gaitsym.vocabulary import ProgressFn
 
 
 def replay_mapped(
     path: str | os.PathLike,
     map_path: str | os.PathLike,
+    *,
     config: ControllerConfig | str | os.PathLike | None = None,
     overrides: list[str] | None = None,
     table_path: str | Path | None = None,
     out_path: str | Path | None = None,
-    progress: Callable[[int, int], None] | None = None,
+    progress: ProgressFn | None = None,
     impaired_side: str | None = None,
+    keep_ticks: bool = True,
 ) -> ReplayResult:
     """Open-loop replay of the recording at ``path`` with the inputs the map file
-    ``map_path`` gives (see :func:`gaitsym.replay.replay_log` for the other arguments).
+    ``map_path`` gives.
+
+    ``config``, ``overrides``, ``table_path``, ``out_path``, ``progress`` (bytes read of
+    the recording's bytes), ``impaired_side`` and ``keep_ticks`` are those of
+    :func:`gaitsym.replay.replay_log`.
 
     InputError (naming the map key) for a map that does not fit the recording; a damaged
     recording is replayed up to its damage and reported in ``ReplayResult.damaged``.
@@ -65,7 +71,7 @@ def replay_mapped(
         if logged is None and config is None:
             notes.append("the recording carries no controller configuration: the defaults ran")
         streams = MappedStreams(input_map, int(round(cfg.max_sample_age_s * 1e9)))
-        table = stack.enter_context(TableWriter(table_path)) if table_path else None
+        table = tick_writer(stack, table_path, keep_ticks)
         out = None
         if out_path:
             session = replay_session_info(

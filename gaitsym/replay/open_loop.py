@@ -28,7 +28,7 @@ from gaitsym.hardware.playback import TickCollector
 from gaitsym.hardware.recording import tick_table
 from gaitsym.hardware.replay import replay_hardware
 from gaitsym.logs import Damage
-from gaitsym.replay.outputs import OpenLoopLogWriter, TableWriter, consumed_inputs
+from gaitsym.replay.outputs import OpenLoopLogWriter, TableWriter, consumed_inputs, tick_writer
 from gaitsym.replay.result import (
     AsymmetryErrors,
     HipCorrelation,
@@ -44,8 +44,6 @@ from gaitsym.vocabulary import CONTROL_RATE_HZ, SIDES
 
 BATCH_TICKS = 2500
 """Ticks run per batch (10 s at 250 Hz)."""
-
-ProgressFn = Callable[[int, int], None]
 
 
 class OpenLoopRun:
@@ -202,6 +200,7 @@ class OpenLoopRun:
             asymmetry=self.asymmetry.summary(),
             phase_quality=dict(self.quality.counts),
             hip_correlation=self.correlation.r,
+            kept_ticks=None if self.table is None or not self.table.keep else self.table.frame(),
             **extra,
         )
 
@@ -339,18 +338,38 @@ CSV_BLOCK_S = 60.0
 
 def replay_csv(
     path: str | Path,
+    *,
     config: ControllerConfig | str | os.PathLike | None = None,
     overrides: list[str] | None = None,
     table_path: str | Path | None = None,
     out_path: str | Path | None = None,
     impaired_side: str | None = None,
+    keep_ticks: bool = True,
 ) -> ReplayResult:
     """Open-loop replay of a CSV of hip angles from another system.
 
     Columns: ``time_s, hip_left_deg, hip_right_deg`` (flexion positive), optionally
     ``theta_deg, q_deg`` (SEA encoders). Empty cells are missing samples. The impaired side
-    must be said (``impaired_side``, an override or a configuration that sets it). ``out_path``
-    gets the inputs and the replayed ticks as a gaitsym log (which replays ``match``).
+    must be said (``impaired_side``, an override or a configuration that sets it).
+
+    Parameters
+    ----------
+    path
+        The CSV file.
+    config
+        A ControllerConfig or a TOML file (default: the defaults).
+    overrides
+        ``section.key=value`` items applied on top of the configuration.
+    table_path
+        A ``.csv`` or ``.parquet`` file that gets one row per replayed tick.
+    out_path
+        An MCAP file that gets the inputs and the replayed ticks as a gaitsym log (which
+        replays ``match``).
+    impaired_side
+        ``"left"`` or ``"right"``.
+    keep_ticks
+        Keep the ticks in memory as :attr:`ReplayResult.tick_table` (see
+        :func:`gaitsym.replay.replay_log`).
     """
     import contextlib
 
@@ -390,7 +409,7 @@ def replay_csv(
     has_enc = all(c in values for c in CSV_ENCODER_COLUMNS)
     seq = np.arange(len(t), dtype=np.int64)
     with contextlib.ExitStack() as stack:
-        table = stack.enter_context(TableWriter(table_path)) if table_path else None
+        table = tick_writer(stack, table_path, keep_ticks)
         out = (
             stack.enter_context(
                 OpenLoopLogWriter(

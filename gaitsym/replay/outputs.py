@@ -6,6 +6,7 @@ temporary file that replaces the target only when the replay finished.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from pathlib import Path
 from typing import Any
@@ -18,35 +19,51 @@ from gaitsym.control.hil import EpisodeResult
 from gaitsym.errors import InputError
 from gaitsym.fileio import atomic_path
 from gaitsym.hardware.base import NO_SEQ
-from gaitsym.hardware.recording import TICK_FIELDS, episode_fields
+from gaitsym.hardware.recording import TICK_DTYPE, TICK_FIELDS, episode_fields
 from gaitsym.logs import topics
 from gaitsym.replay.compare import same_rows
 
+TICK_BYTES = 8 * len(TICK_FIELDS) + 1 + 8 * 4
+"""Memory of one kept tick row (the TickOutput fields, ``matches_log`` and the four input
+columns): about 233 bytes, about 210 MB per hour of log at 250 Hz."""
+
 
 class TableWriter:
-    """One row per replayed tick into ``.csv`` or ``.parquet``.
+    """One row per replayed tick into ``.csv`` or ``.parquet``, and/or kept in memory.
 
     Columns: ``time_s`` (seconds since the first tick), every TickOutput field, in a
     verified replay ``matches_log`` (all compared fields bit-identical to the logged tick),
     then the inputs the tick consumed: ``hip_left_deg``, ``hip_right_deg`` and, when the
     torque loop ran, ``theta_deg``, ``q_deg`` (NaN where the tick had no sample).
     Use as a context manager; call it with each chunk's columns.
+
+    Parameters
+    ----------
+    path
+        The table file (``.csv`` or ``.parquet``); None writes no file.
+    keep
+        Also keep the rows in memory (:meth:`frame`; :data:`TICK_BYTES` per tick).
     """
 
-    def __init__(self, path: str | Path) -> None:
-        self.path = Path(path)
-        suffix = self.path.suffix.lower()
-        if suffix not in (".csv", ".parquet"):
-            raise InputError(f"{self.path}: the table must end in .csv or .parquet")
-        self.kind = suffix[1:]
+    def __init__(self, path: str | Path | None, keep: bool = False) -> None:
+        self.path = None if path is None else Path(path)
+        self.kind = ""
+        if self.path is not None:
+            suffix = self.path.suffix.lower()
+            if suffix not in (".csv", ".parquet"):
+                raise InputError(f"{self.path}: the table must end in .csv or .parquet")
+            self.kind = suffix[1:]
+        self.keep = keep
+        self._frames: list[Any] = []
         self._t0: int | None = None
         self._parquet: Any = None  # a pyarrow.parquet.ParquetWriter once the first rows come
-        self._atomic = atomic_path(self.path)
+        self._atomic = None if self.path is None else atomic_path(self.path)
         self._tmp: Path | None = None
         self._rows = 0
 
     def __enter__(self) -> TableWriter:
-        self._tmp = self._atomic.__enter__()
+        if self._atomic is not None:
+            self._tmp = self._atomic.__enter__()
         return self
 
     def __call__(
@@ -69,11 +86,13 @@ class TableWriter:
             frame["matches_log"] = same_rows(logged, replayed)
         for name, values in (inputs or {}).items():
             frame[name] = values
+        if self.keep:
+            self._frames.append(frame)
         if self.kind == "csv":
             frame.to_csv(
                 self._tmp, mode="w" if self._rows == 0 else "a", header=self._rows == 0, index=False
             )
-        else:
+        elif self.kind == "parquet":
             import pyarrow as pa
             import pyarrow.parquet as pq
 
@@ -83,10 +102,30 @@ class TableWriter:
             self._parquet.write_table(table)
         self._rows += len(frame)
 
+    def frame(self) -> Any:
+        """The kept rows as one DataFrame (the columns above; none without a replayed tick)."""
+        import pandas as pd
+
+        if not self._frames:
+            empty = {k: np.zeros(0, TICK_DTYPE[k]) for k in TICK_FIELDS}
+            return pd.DataFrame({"time_s": np.zeros(0), **empty})
+        return pd.concat(self._frames, ignore_index=True)
+
     def __exit__(self, *exc: Any) -> None:
         if self._parquet is not None:
             self._parquet.close()
-        self._atomic.__exit__(*exc)
+        if self._atomic is not None:
+            self._atomic.__exit__(*exc)
+
+
+def tick_writer(
+    stack: contextlib.ExitStack, path: str | Path | None, keep: bool
+) -> TableWriter | None:
+    """A :class:`TableWriter` entered on ``stack`` when the ticks go to the file ``path``
+    or are kept in memory (``keep``); None when neither."""
+    if path is None and not keep:
+        return None
+    return stack.enter_context(TableWriter(path or None, keep=keep))
 
 
 def consumed_inputs(hw: Any, torque_loop: bool) -> dict[str, np.ndarray]:

@@ -4,11 +4,12 @@ summaries computed from the replayed ticks and episodes."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, fields
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from gaitsym._display import html_summary, short_repr
 from gaitsym.control.controller import (
     FLAG_GAIT_CYCLE,
     FLAG_HIL_CONVERGED,
@@ -18,8 +19,18 @@ from gaitsym.control.controller import (
     ControllerConfig,
 )
 from gaitsym.control.hil import EpisodeResult
+from gaitsym.errors import GaitsymError
 from gaitsym.logs import Damage
 from gaitsym.replay.compare import Divergence, json_number
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+EPISODE_COLUMNS = tuple(
+    f.name for f in fields(EpisodeResult) if f.type in ("int", "float", "bool", "str")
+)
+"""Columns of :attr:`ReplayResult.episode_table`: the scalar fields of
+:class:`~gaitsym.control.hil.EpisodeResult`, in its order."""
 
 
 @dataclass(frozen=True)
@@ -31,10 +42,11 @@ class Optimization:
     gait_cycles: int
     duration_s: float
     k_theta: float
-    k_phi: float
+    k_varphi: float
 
     def to_dict(self) -> dict[str, Any]:
-        return dict(vars(self))
+        """The JSON ``optimization`` block; ``k_phi`` repeats ``k_varphi`` (deprecated alias)."""
+        return {**vars(self), "k_phi": self.k_varphi}
 
 
 @dataclass(frozen=True)
@@ -72,6 +84,76 @@ class ReplayResult:
     hip_correlation: float = math.nan
     """Correlation of the two hip-angle channels over the replayed samples (walking: about
     -0.9; positive means one channel is probably sign-inverted)."""
+    kept_ticks: pd.DataFrame | None = field(default=None, repr=False, compare=False)
+    """The per-tick rows (:attr:`tick_table`), None when the replay ran with
+    ``keep_ticks=False``."""
+
+    @property
+    def tick_table(self) -> pd.DataFrame:
+        """One row per replayed tick, the columns the replay's table file gets
+        (:class:`~gaitsym.replay.outputs.TableWriter`: ``time_s``, every TickOutput field,
+        ``matches_log`` in a verified replay, the consumed inputs ``hip_left_deg``,
+        ``hip_right_deg`` and with the torque loop ``theta_deg``, ``q_deg``).
+
+        GaitsymError when the replay ran with ``keep_ticks=False``."""
+        if self.kept_ticks is None:
+            raise GaitsymError(
+                f"{self.source}: the replayed ticks were not kept (keep_ticks=False); replay "
+                "with keep_ticks=True, or write them to a table file (table_path)",
+                option="keep_ticks",
+            )
+        return self.kept_ticks
+
+    @property
+    def episode_table(self) -> pd.DataFrame:
+        """One row per replayed HIL episode, :data:`EPISODE_COLUMNS` (``k_varphi`` is
+        K_varphi; ``phase`` init | bo | hold)."""
+        import pandas as pd
+
+        return pd.DataFrame(
+            [[getattr(e, c) for c in EPISODE_COLUMNS] for e in self.episodes],
+            columns=list(EPISODE_COLUMNS),
+        )
+
+    def to_pandas(self, table: Literal["ticks", "episodes"] = "ticks") -> pd.DataFrame:
+        """:attr:`tick_table` (``table="ticks"``) or :attr:`episode_table` (``"episodes"``).
+
+        Parameters
+        ----------
+        table
+            Which table: ``"ticks"`` (one row per replayed tick) or ``"episodes"``.
+        """
+        if table == "ticks":
+            return self.tick_table
+        if table == "episodes":
+            return self.episode_table
+        raise GaitsymError(f"table {table!r}: expected 'ticks' or 'episodes'", option="table")
+
+    def _summary(self) -> list[tuple[str, Any]]:
+        items: list[tuple[str, Any]] = [
+            ("source", self.source),
+            ("verdict", self.verdict),
+            ("ticks", self.ticks),
+            ("duration_s", round(self.duration_s, 3)),
+            ("mode", self.mode),
+            ("episodes", len(self.episodes)),
+        ]
+        if self.first_divergence is not None:
+            d = self.first_divergence
+            items.append(("first_divergence", f"tick {d.tick} {d.field}"))
+        if self.optimization is not None:
+            o = self.optimization
+            items += [("converged", o.converged), ("k_theta", o.k_theta), ("k_varphi", o.k_varphi)]
+        if self.damaged is not None:
+            items.append(("damaged", self.damaged.reason))
+        return items
+
+    def __repr__(self) -> str:
+        return short_repr("ReplayResult", self._summary())
+
+    def _repr_html_(self) -> str:
+        tables = [("episodes", self.episode_table)] if self.episodes else []
+        return html_summary("ReplayResult", self._summary(), tables, self.notes)
 
     @property
     def mode(self) -> str:
@@ -105,6 +187,7 @@ class ReplayResult:
                 {
                     "index": e.index,
                     "k_theta": e.k_theta,
+                    "k_varphi": e.k_varphi,
                     "k_phi": e.k_varphi,
                     "objective": json_number(e.objective),
                     "phase": e.phase,
@@ -296,5 +379,5 @@ def optimization_summary(
         gait_cycles=(last.index + 1) * hil.config.cycles_per_episode,
         duration_s=((stop_ns or 0) - (ms.hil_start_ns or 0)) * 1e-9,
         k_theta=float(last.next_k_theta if done else hil.params[0]),
-        k_phi=float(last.next_k_varphi if done else hil.params[1]),
+        k_varphi=float(last.next_k_varphi if done else hil.params[1]),
     )

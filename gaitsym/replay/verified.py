@@ -17,7 +17,6 @@ from __future__ import annotations
 import contextlib
 import os
 import tomllib
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +39,7 @@ from gaitsym.replay.outputs import (
     TableWriter,
     consumed_inputs,
     replay_session_info,
+    tick_writer,
 )
 from gaitsym.replay.result import (
     AsymmetryErrors,
@@ -58,6 +58,7 @@ from gaitsym.replay.streams import (
     iter_chunks,
     sensor_streams,
 )
+from gaitsym.vocabulary import ProgressFn
 
 SAMPLE_WINDOW_NS = 2_000_000_000
 """Samples kept behind the oldest pending tick while streaming (consumed samples are newer)."""
@@ -87,9 +88,6 @@ def _config_from_session(info: dict[str, Any] | None, notes: list[str]) -> Contr
     return config
 
 
-ProgressFn = Callable[[int, int], None]
-
-
 def _has_ticks(reader: LogReader, tick_topic: str, hip_topic: str) -> bool:
     """Whether the ControllerTick channel holds messages: from the summary when it is
     intact, else by reading until a tick or SAMPLE_WINDOW_NS of hip angles without one."""
@@ -115,6 +113,7 @@ def _is_ros1_bag(p: Path) -> bool:
 
 def replay_log(
     path: str | Path,
+    *,
     config: ControllerConfig | str | os.PathLike | None = None,
     overrides: list[str] | None = None,
     table_path: str | Path | None = None,
@@ -122,25 +121,63 @@ def replay_log(
     progress: ProgressFn | None = None,
     map_path: str | os.PathLike | None = None,
     impaired_side: str | None = None,
+    keep_ticks: bool = True,
 ) -> ReplayResult:
     """Replay a session log (see the module docstring), or any ROS 2 / ROS 1 recording
     through a map file (``map_path``, :func:`gaitsym.replay.mapped.replay_mapped`).
 
-    ``config`` (a ControllerConfig or a TOML file) replaces the log's controller
-    configuration and ``overrides`` (``section.key=value``) are applied on top: either makes a
-    verified replay counterfactual. ``table_path`` (.csv or .parquet) gets one row per
-    replayed tick; ``out_path`` an MCAP: beside a verified replay the logged streams and ticks
-    plus the replayed ones; for an open-loop replay the inputs and the replayed ticks in
-    gaitsym's schema (a log that replays ``match``). Both are written atomically while
-    streaming. ``progress(bytes_done, file_bytes)`` is called per chunk. ``impaired_side``:
-    the side to assume (an open-loop replay needs it when the log does not say it).
+    Parameters
+    ----------
+    path
+        The MCAP session log (or, with ``map_path``, a ROS 2 MCAP file, a rosbag2 folder or
+        a ROS 1 bag).
+    config
+        A ControllerConfig or a TOML file that replaces the log's controller configuration
+        (makes a verified replay counterfactual).
+    overrides
+        ``section.key=value`` items applied on top of the configuration (make a verified
+        replay counterfactual).
+    table_path
+        A ``.csv`` or ``.parquet`` file that gets one row per replayed tick (the columns of
+        :attr:`ReplayResult.tick_table`), written atomically while streaming.
+    out_path
+        An MCAP file: beside a verified replay the logged streams and ticks plus the
+        replayed ones; for an open-loop replay the inputs and the replayed ticks in
+        gaitsym's schema (a log that replays ``match``). Written atomically while streaming.
+    progress
+        Called per chunk read as ``progress(bytes_read, file_bytes)``
+        (:data:`gaitsym.vocabulary.ProgressFn`).
+    map_path
+        A map file that says where the controller's inputs are in a log of standard ROS
+        messages (docs/your-logs.md).
+    impaired_side
+        The side to assume, ``"left"`` or ``"right"`` (an open-loop replay needs it when the
+        log does not say it).
+    keep_ticks
+        Keep one row per replayed tick in memory as :attr:`ReplayResult.tick_table` (about
+        :data:`~gaitsym.replay.outputs.TICK_BYTES` = 233 bytes per tick, 210 MB per hour of
+        log at 250 Hz, twice that briefly while the table is assembled). False for long
+        logs: memory then does not grow with the log, and ``tick_table`` raises.
+
+    Returns
+    -------
+    ReplayResult
+        The verdict, the summaries, the episodes and (``keep_ticks``) the ticks.
     """
     p = Path(path)
     if map_path is not None:
         from gaitsym.replay.mapped import replay_mapped
 
         return replay_mapped(
-            p, map_path, config, overrides, table_path, out_path, progress, impaired_side
+            p,
+            map_path,
+            config=config,
+            overrides=overrides,
+            table_path=table_path,
+            out_path=out_path,
+            progress=progress,
+            impaired_side=impaired_side,
+            keep_ticks=keep_ticks,
         )
     if p.is_dir() or (p.is_file() and _is_ros1_bag(p)):
         raise InputError(
@@ -172,7 +209,7 @@ def replay_log(
                 err = reader.decoder_error(channel_id)
                 if err:
                     raise InputError(f"{path}: topic {t} cannot be decoded: {err}")
-        table = outputs.enter_context(TableWriter(table_path)) if table_path else None
+        table = tick_writer(outputs, table_path, keep_ticks)
         if tick_topic is None or not _has_ticks(reader, tick_topic, hip_topic):
             why = (
                 "the log holds no controller ticks"
@@ -269,6 +306,7 @@ def replay_log(
         asymmetry=job.asymmetry.summary(),
         phase_quality=dict(job.quality.counts),
         hip_correlation=job.correlation.r,
+        kept_ticks=None if table is None or not keep_ticks else table.frame(),
     )
 
 
