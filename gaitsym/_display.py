@@ -1,5 +1,6 @@
 """Short summaries of result objects: their one-line ``__repr__`` and the ``_repr_html_``
-a notebook shows (a table of the key numbers, then optional small tables and the notes).
+a notebook shows (a table of the key numbers, then optional small tables and the notes),
+and the long tables of their ``to_pandas``.
 
 Results hold DataFrames of thousands of rows; the dataclass default repr prints all of
 them. These helpers keep a repr to one line and an HTML view to the numbers a reader
@@ -48,3 +49,19 @@ def html_summary(
         parts.append(f"<ul>{listed}</ul>")
     parts.append("</div>")
     return "".join(parts)
+
+
+def long_table(frame: Any, id_columns: Sequence[str], quantities: Sequence[str], unit: Any) -> Any:
+    """``frame`` (one row per observation, one column per quantity) in long format: the
+    ``id_columns``, then ``quantity`` (the column's name), ``value`` (float) and ``unit``
+    (``unit(quantity)``); rows ordered by the frame's rows, then ``quantities``' order."""
+    import numpy as np
+    import pandas as pd
+
+    n, k = len(frame), len(quantities)
+    out = {c: np.repeat(frame[c].to_numpy(), k) for c in id_columns}
+    values = frame.loc[:, list(quantities)].to_numpy(dtype=float).reshape(-1)
+    out["quantity"] = np.tile(np.asarray(quantities, dtype=object), n)
+    out["value"] = values
+    out["unit"] = np.tile(np.asarray([unit(q) for q in quantities], dtype=object), n)
+    return pd.DataFrame(out)

@@ -43,6 +43,42 @@ METRIC_UNITS: dict[str, str] = {
 }
 """Unit of each metric ("" = dimensionless)."""
 
+UNIT_SUFFIXES: tuple[tuple[str, str], ...] = (
+    ("_nm_per_kg", "N m/kg"),
+    ("_deg", "deg"),
+    ("_pct", "%"),
+    ("_rad_s", "rad/s"),
+    ("_rad", "rad"),
+    ("_nm", "N m"),
+    ("_hz", "Hz"),
+    ("_s", "s"),
+    ("_m", "m"),
+    ("_n", "N"),
+)
+"""A quantity's name ends in its unit (before a side suffix ``_hlth``, ``_imp``, ``_left``,
+``_right``): the suffix and the unit it spells, longest first."""
+
+
+def quantity_unit(name: str) -> str:
+    """The unit of a quantity named the gaitsym way: a Table I metric's
+    (:data:`METRIC_UNITS`; ``HPI_human`` is HPI's), else the unit its name ends in
+    (:data:`UNIT_SUFFIXES`, e.g. ``rom_imp_deg`` -> ``deg``, ``stride_s_hlth`` -> ``s``),
+    else "" (a count, a fraction of the gait cycle or a ratio)."""
+    if name in METRIC_UNITS:
+        return METRIC_UNITS[name]
+    if name.startswith("HPI"):
+        return ""
+    stem = name
+    for side in ("_hlth", "_imp", "_left", "_right"):
+        if stem.endswith(side):
+            stem = stem[: -len(side)]
+            break
+    for suffix, unit in UNIT_SUFFIXES:
+        if stem.endswith(suffix):
+            return unit
+    return ""
+
+
 METRIC_DECIMALS: dict[str, int] = {
     "SAP_fle": 2,
     "TAP_fle": 2,

@@ -22,11 +22,12 @@ MARKERSETS = Path(__file__).resolve().parents[1] / "gaitsym" / "biomech" / "mark
 def test_result_shape_and_determinism():
     path = need("biomechzoo/HC002D06.c3d")
     a, b = analyse_trial(path), analyse_trial(path)
-    cur = a.to_pandas()
+    cur = a.curves
     assert list(cur.columns) == CURVE_COLUMNS
     assert len(cur) == 2 * a.n_frames and set(cur.side) == {"left", "right"}
     np.testing.assert_allclose(cur.time_s[: a.n_frames], np.arange(a.n_frames) / 100.0)
-    pd.testing.assert_frame_equal(cur, b.to_pandas())
+    pd.testing.assert_frame_equal(cur, b.curves)
+    pd.testing.assert_frame_equal(a.to_pandas(), b.to_pandas())
     pd.testing.assert_frame_equal(a.strides, b.strides)
     d = a.to_dict()
     assert d["body_mass_kg"] == pytest.approx(32.1, abs=1e-3) and len(d["summary"]) == 2

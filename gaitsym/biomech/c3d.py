@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from gaitsym._display import html_summary, short_repr
 from gaitsym.errors import ConfigError, InputError
 
 __all__ = [
@@ -133,6 +134,60 @@ class C3DTrial:
     warnings: tuple[str, ...] = ()  # damage that was worked around (plates left out, events)
     notes: tuple[str, ...] = ()  # how something unusual was read (V-labelled plate channels)
     _index: dict[str, int] = field(default_factory=dict, repr=False, compare=False)
+
+    def point_group(self, label: str) -> str:
+        """The POINT group ``label`` belongs to (``ANGLES``, ``MOMENTS``, ...), or
+        ``markers`` for a point in none of them."""
+        for group, labels in self.point_groups.items():
+            if label in labels:
+                return group
+        return "markers"
+
+    def to_pandas(self) -> Any:
+        """The points in long format: one row per frame and point, columns ``frame``
+        (0-based), ``time_s`` (since the first frame), ``point`` (its label), ``group``
+        (:meth:`point_group`), ``x``, ``y``, ``z`` (raw values in the file's units, NaN
+        where the point is missing) and ``unit`` (the point unit for markers, else the
+        group's unit). docs/metrics.md ("Results as tables") lists the columns."""
+        import pandas as pd
+
+        n, k = self.points.shape[:2]
+        groups = [self.point_group(label) for label in self.point_labels]
+        units = [
+            self.point_unit if g == "markers" else self.point_group_units.get(g, "") for g in groups
+        ]
+        xyz = self.points.reshape(n * k, 3).astype(float)
+        return pd.DataFrame(
+            {
+                "frame": np.repeat(np.arange(n), k),
+                "time_s": np.repeat(self.time_s, k),
+                "point": np.tile(np.asarray(self.point_labels, dtype=object), n),
+                "group": np.tile(np.asarray(groups, dtype=object), n),
+                "x": xyz[:, 0],
+                "y": xyz[:, 1],
+                "z": xyz[:, 2],
+                "unit": np.tile(np.asarray(units, dtype=object), n),
+            }
+        )
+
+    def _summary(self) -> list[tuple[str, Any]]:
+        return [
+            ("path", self.path),
+            ("frames", self.n_frames),
+            ("point_rate_hz", self.point_rate_hz),
+            ("analog_rate_hz", self.analog_rate_hz),
+            ("points", len(self.point_labels)),
+            ("analog_channels", len(self.analog_labels)),
+            ("plates", len(self.plates)),
+            ("events", len(self.events)),
+            ("warnings", len(self.warnings)),
+        ]
+
+    def __repr__(self) -> str:
+        return short_repr("C3DTrial", self._summary())
+
+    def _repr_html_(self) -> str:
+        return html_summary("C3DTrial", self._summary(), notes=[*self.warnings, *self.notes])
 
     def plate(self, index: int) -> ForcePlate:
         """The usable plate whose file index (0-based) is ``index``."""

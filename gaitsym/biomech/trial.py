@@ -23,6 +23,7 @@ from typing import Any, Literal
 import numpy as np
 import pandas as pd
 
+from gaitsym._display import html_summary, long_table, short_repr
 from gaitsym.biomech import dynamics as dyn, plausibility as pl
 from gaitsym.biomech.c3d import DEFAULT_COP_THRESHOLD_N, C3DTrial, ForcePlate, read_c3d
 from gaitsym.biomech.events import (
@@ -70,6 +71,29 @@ CURVE_COLUMNS = [
     "plate",
 ]
 
+CURVE_QUANTITIES = (
+    "hip_flexion_deg",
+    "hip_adduction_deg",
+    "hip_rotation_deg",
+    "hip_flexion_moment_nm_per_kg",
+)
+"""The quantities of ``TrialResult.to_pandas("curves")`` (the curves' measured columns)."""
+
+STRIDE_QUANTITIES = (
+    "start_s",
+    "end_s",
+    "duration_s",
+    "foot_off_pct",
+    "peak_flexion_deg",
+    "peak_flexion_pct",
+    "peak_extension_deg",
+    "peak_extension_pct",
+    "rom_deg",
+    "peak_flexion_moment_nm_per_kg",
+    "peak_flexion_moment_pct",
+)
+"""The quantities of ``TrialResult.to_pandas("strides")`` (the strides' measured columns)."""
+
 
 @dataclass(frozen=True)
 class TrialResult:
@@ -97,9 +121,53 @@ class TrialResult:
     trial_type: str = "walking"
     stored_events: pd.DataFrame = field(default_factory=pd.DataFrame)
 
-    def to_pandas(self) -> pd.DataFrame:
-        """The per-frame curves (one row per frame and side)."""
-        return self.curves.copy()
+    def to_pandas(self, table: Literal["curves", "strides"] = "curves") -> pd.DataFrame:
+        """The trial in long format (docs/metrics.md, "Results as tables").
+
+        Parameters
+        ----------
+        table
+            ``"curves"``: one row per frame, side and quantity of :data:`CURVE_QUANTITIES`,
+            columns ``time_s, frame, side, quantity, value, unit``. ``"strides"``: one row
+            per stride and quantity of :data:`STRIDE_QUANTITIES`, columns ``side, stride,
+            usable, kinetics_usable, quantity, value, unit``. ``quantity`` is the name of
+            the wide column in :attr:`curves` / :attr:`strides` the value comes from.
+        """
+        from gaitsym.vocabulary import quantity_unit
+
+        names: tuple[str, ...]
+        if table == "curves":
+            ids, frame, names = ["time_s", "frame", "side"], self.curves, CURVE_QUANTITIES
+        elif table == "strides":
+            ids, frame = ["side", "stride", "usable", "kinetics_usable"], self.strides
+            names = STRIDE_QUANTITIES
+        else:
+            raise InputError(f"table {table!r}: expected 'curves' or 'strides'", option="table")
+        return long_table(frame, ids, names, quantity_unit)
+
+    def _summary(self) -> list[tuple[str, Any]]:
+        items: list[tuple[str, Any]] = [
+            ("path", self.path),
+            ("trial_type", self.trial_type),
+            ("model", self.model),
+            ("frames", self.n_frames),
+            ("point_rate_hz", self.point_rate_hz),
+        ]
+        for side in SIDES:
+            st = self.strides[self.strides["side"] == side]
+            items.append(
+                (f"strides_{side}", f"{int(st['usable'].astype(bool).sum())}/{len(st)} usable")
+            )
+        items.append(("warnings", len(self.warnings)))
+        return items
+
+    def __repr__(self) -> str:
+        return short_repr("TrialResult", self._summary())
+
+    def _repr_html_(self) -> str:
+        return html_summary(
+            "TrialResult", self._summary(), [("summary()", self.summary())], self.warnings
+        )
 
     def summary(self) -> pd.DataFrame:
         """Per side: stride counts and the means of the usable strides."""

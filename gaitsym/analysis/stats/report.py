@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from gaitsym._display import html_summary, short_repr
 from gaitsym.analysis.conditions import DEFAULT_CONDITIONS, Conditions
 from gaitsym.analysis.stats._pingouin import _get, _pingouin_call
 from gaitsym.analysis.stats.rank_tests import nemenyi_friedman, tukey_kramer_ranks
@@ -51,6 +52,29 @@ SKIPPED_KEYS: tuple[str, ...] = ("subject", "condition", "trial", "left_out", "r
 MIN_GROUP_SIZE = 2
 """A condition needs this many subjects of a metric to enter that metric's tests (the SD
 with ddof = 1 and the rank tests need two)."""
+
+
+TEST_TABLE_COLUMNS = (
+    "metric",
+    "unit",
+    "family",
+    "method",
+    "a",
+    "b",
+    "statistic",
+    "statistic_name",
+    "df",
+    "p",
+    "n",
+    "k",
+    "diff",
+    "diff_name",
+    "effect_size",
+    "effect_size_name",
+    "significant",
+    "note",
+)
+"""Columns of ``StatsReport.to_pandas("tests")`` (docs/statistics.md)."""
 
 
 @dataclass(frozen=True)
@@ -185,6 +209,68 @@ class StatsReport:
     def to_json(self) -> str:
         """:meth:`to_dict` as deterministic, indented JSON text (NaN -> null)."""
         return json.dumps(self.to_dict(), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+
+    def to_pandas(self, table: str = "tests") -> pd.DataFrame:
+        """The report in long format (docs/statistics.md, "The report as a table").
+
+        Parameters
+        ----------
+        table
+            ``"tests"``: one row per test, columns :data:`TEST_TABLE_COLUMNS`: the omnibus
+            test of each metric (``family`` ``omnibus``, ``method`` ``kruskal`` or
+            ``friedman``, ``a`` and ``b`` empty) and each post-hoc comparison (``family``
+            ``posthoc``, ``method`` one of :data:`POSTHOC_METHODS`, the pair ``a``, ``b``);
+            the numbers are those of :attr:`tests` and :attr:`posthoc` (and of
+            stats.json's ``tests`` and ``posthoc``). ``"summary"``: one row per metric and
+            condition: ``metric, unit, condition, n, mean, sd, sem``. ``"values"``: the
+            input, ``subject, condition, metric, value, unit``.
+        """
+        units = {m: METRIC_UNITS.get(m, "") for m in self.values["metric"].unique()}
+        if table == "summary":
+            out = self.summary.loc[:, ["metric", "condition", "n", "mean", "sd", "sem"]].copy()
+            out.insert(1, "unit", out["metric"].map(units).fillna(""))
+            return out.reset_index(drop=True)
+        if table == "values":
+            out = self.values.loc[:, list(VALUE_COLUMNS)].copy()
+            out["unit"] = out["metric"].map(units).fillna("")
+            return out.reset_index(drop=True)
+        if table != "tests":
+            raise InputError(
+                f"table {table!r}: expected 'tests', 'summary' or 'values'", option="table"
+            )
+        omnibus = self.tests.rename(columns={"test": "method"}).assign(
+            family="omnibus", a="", b="", diff=math.nan, diff_name=""
+        )
+        pairs = self.posthoc.assign(family="posthoc", df=math.nan, n=math.nan, k=math.nan, note="")
+        cols = [c for c in TEST_TABLE_COLUMNS if c != "unit"]
+        out = pd.concat([omnibus.loc[:, cols], pairs.loc[:, cols]], ignore_index=True)
+        out["unit"] = out["metric"].map(units).fillna("")
+        out = out.astype({"n": "Int64", "k": "Int64"})  # <NA> for a post-hoc pair
+        return out.loc[:, list(TEST_TABLE_COLUMNS)]
+
+    def _summary(self) -> list[tuple[str, Any]]:
+        n = self.n_per_condition()
+        items: list[tuple[str, Any]] = [
+            ("metrics", len(self.metrics)),
+            ("n", "/".join(str(n[c]) for c in self.conditions)),
+            ("alpha", self.alpha),
+        ]
+        kruskal = self.tests[self.tests["test"] == TEST_KRUSKAL].set_index("metric")["p"]
+        for m in self.metrics:
+            if m in kruskal.index:
+                items.append((f"kruskal_p_{m}", float(kruskal[m])))
+        return items
+
+    def __repr__(self) -> str:
+        return short_repr("StatsReport", self._summary())
+
+    def _repr_html_(self) -> str:
+        cols = ["metric", "test", "statistic", "df", "p", "effect_size", "significant"]
+        tables = [
+            ("omnibus tests", self.tests.loc[:, cols]),
+            ("mean and SD per condition", self.to_pandas("summary")),
+        ]
+        return html_summary("StatsReport", self._summary(), tables, self.notes, max_rows=40)
 
 
 def _json_scalar(v: Any) -> Any:

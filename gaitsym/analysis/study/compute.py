@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from gaitsym._display import html_summary, long_table, short_repr
 from gaitsym.analysis import metrics as _m
 from gaitsym.analysis.conditions import DEFAULT_CONDITIONS, Conditions
 from gaitsym.analysis.study.layout import (
@@ -29,7 +30,7 @@ from gaitsym.analysis.study.layout import (
 )
 from gaitsym.analysis.study.session import load_session, with_participation
 from gaitsym.errors import GaitsymError, InputError
-from gaitsym.vocabulary import AVERAGING, METRICS, PHASE_SOURCES
+from gaitsym.vocabulary import AVERAGING, METRICS, PHASE_SOURCES, quantity_unit
 
 
 class BadTrialsError(InputError):
@@ -111,7 +112,44 @@ class StudyResult:
         return [b.to_dict() for b in self.skipped]
 
     def to_pandas(self) -> pd.DataFrame:
-        return self.table.copy()
+        """The metrics table in long format (docs/metrics.md, "Results as tables"): one row
+        per subject, condition and quantity, columns ``subject, condition, impaired_side,
+        quantity, value, unit``. The quantities are every numeric column of :attr:`table`
+        in its order (the seven Table I metrics first among them); an undefined value is
+        NaN here (:meth:`values`, the statistics' input, leaves it out)."""
+        ids = ["subject", "condition", "impaired_side"]
+        names = [
+            c
+            for c in self.table.columns
+            if c not in ids and pd.api.types.is_numeric_dtype(self.table[c])
+        ]
+        return long_table(self.table, ids, names, quantity_unit)
+
+    def _summary(self) -> list[tuple[str, Any]]:
+        return [
+            ("root", self.root),
+            ("subjects", int(self.table["subject"].nunique()) if len(self.table) else 0),
+            ("conditions", len(self.conditions)),
+            ("rows", len(self.table)),
+            ("trials", len(self.trials)),
+            ("phase_source", self.phase_source),
+            ("averaging", self.averaging),
+            ("warnings", len(self.warnings)),
+            ("skipped", len(self.skipped)),
+        ]
+
+    def __repr__(self) -> str:
+        return short_repr("StudyResult", self._summary())
+
+    def _repr_html_(self) -> str:
+        cols = [c for c in ("subject", "condition", *METRICS) if c in self.table.columns]
+        return html_summary(
+            "StudyResult",
+            self._summary(),
+            [("metrics (Table I columns)", self.table.loc[:, cols])],
+            [*self.warnings, *self.left_out],
+            max_rows=40,
+        )
 
 
 def _load_control(log: Path) -> tuple[pd.DataFrame, Any]:
