@@ -45,7 +45,7 @@ from gaitsym.biomech.processing import (
     samples_per_frame,
 )
 from gaitsym.biomech.segments import segment_table
-from gaitsym.biomech.strides import contact_mask, stance_mask, stride_table
+from gaitsym.biomech.strides import STRIDE_COLUMNS, contact_mask, stance_mask, stride_table
 from gaitsym.biomech.subject import (
     DEFAULT_MARKER_DIAMETER_MM,
     MARKER_DIAMETER_KEYS,
@@ -79,18 +79,10 @@ CURVE_QUANTITIES = (
 )
 """The quantities of ``TrialResult.to_pandas("curves")`` (the curves' measured columns)."""
 
-STRIDE_QUANTITIES = (
-    "start_s",
-    "end_s",
-    "duration_s",
-    "foot_off_pct",
-    "peak_flexion_deg",
-    "peak_flexion_pct",
-    "peak_extension_deg",
-    "peak_extension_pct",
-    "rom_deg",
-    "peak_flexion_moment_nm_per_kg",
-    "peak_flexion_moment_pct",
+STRIDE_QUANTITIES = tuple(
+    c
+    for c in STRIDE_COLUMNS
+    if c.endswith(("_s", "_pct", "_deg", "_nm_per_kg")) and not c.endswith("_frame")
 )
 """The quantities of ``TrialResult.to_pandas("strides")`` (the strides' measured columns)."""
 
