@@ -190,7 +190,9 @@ def main() -> None:
             from gaitsym.configfile import load_config
             from gaitsym.sim.study import StudyOptions, simulate_study
 
-            controller = load_config(None, ["hil.cycles_per_episode=5", "hil.eval_cycles=3"])
+            controller = load_config(
+                None, overrides=["hil.cycles_per_episode=5", "hil.eval_cycles=3"]
+            )
             options = StudyOptions(
                 subjects=args.subjects, seed=1, trial_cycles=3, logs="none", controller=controller
             )

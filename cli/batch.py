@@ -79,7 +79,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run_batch(args: argparse.Namespace, grid: list[str] | None = None) -> int:
     """Run ``gaitsym batch replay`` (``grid`` None) or ``gaitsym sweep``; print; exit code."""
     from gaitsym.batch import ResultsExist, batch_replay, sweep
-    from gaitsym.cli._progress import ItemProgress
+    from gaitsym.cli._progress import Progress
     from gaitsym.errors import InputError
 
     if args.checkpoint_every < 1:
@@ -95,7 +95,7 @@ def run_batch(args: argparse.Namespace, grid: list[str] | None = None) -> int:
         **where,
     }
     label = "gaitsym sweep" if grid is not None else "gaitsym batch replay"
-    bar = ItemProgress(label, enabled=not args.quiet)
+    bar = Progress(label, enabled=not args.quiet, items=True)
     common["progress"] = bar
     try:
         if grid is None:

@@ -81,9 +81,9 @@ def run(args: argparse.Namespace) -> int:
         controller=controller,
     )
 
-    from gaitsym.cli._progress import ItemProgress
+    from gaitsym.cli._progress import Progress
 
-    bar = ItemProgress("gaitsym simulate: subjects", enabled=not args.quiet)
+    bar = Progress("gaitsym simulate: subjects", enabled=not args.quiet, items=True)
     try:
         summaries = simulate_study(
             Path(args.out), options, force=args.force, progress=bar, **execution(args)

@@ -213,11 +213,11 @@ def _metrics_from_study(args: argparse.Namespace):
     session_subject = None
     if args.out is not None and not args.no_logs:  # the session figures need one session-2 log
         session_subject = args.session_subject or default_session_subject(spec)
-    bar = Progress("gaitsym stats: subjects", enabled=not args.quiet)
+    bar = Progress("gaitsym stats: subjects", enabled=not args.quiet, items=True)
     try:
         result = study.compute_study(
             spec,
-            args.phase_source,
+            phase_source=args.phase_source,
             averaging=args.averaging,
             n_s=args.n_s,
             use_logs=not args.no_logs,
@@ -284,7 +284,7 @@ def run(args: argparse.Namespace) -> int:
     if args.format == "json":
         sys.stdout.write(report.to_json())
     else:
-        sys.stdout.write(stats.render_table1(report, args.format))
+        sys.stdout.write(stats.render_table1(report, fmt=args.format))
         summary = stats.render_significance_summary(report)
         if args.format == "markdown":
             sys.stdout.write("\n" + summary)

@@ -25,12 +25,14 @@ def main(argv: list[str]) -> int:
     out.mkdir(parents=True, exist_ok=True)
 
     spec = study.discover_study(root)  # validates the whole folder first
-    result = study.compute_study(spec, "mocap", jobs=2)  # per subject x condition metrics
+    result = study.compute_study(
+        spec, phase_source="mocap", jobs=2
+    )  # per subject x condition metrics
     report = stats.analyze(result.values())  # Kruskal-Wallis + post-hoc
 
-    table_md = stats.render_table1(report.summary, "markdown")
+    table_md = stats.render_table1(report.summary, fmt="markdown")
     (out / "table1.md").write_text(table_md + "\n" + stats.render_significance_summary(report))
-    (out / "table1.tex").write_text(stats.render_table1(report.summary, "latex"))
+    (out / "table1.tex").write_text(stats.render_table1(report.summary, fmt="latex"))
     result.table.to_csv(out / "metrics.csv", index=False)
     plots.table1_bar_figure(
         report.summary,

@@ -21,7 +21,7 @@ from gaitsym.fileio import write_text_atomic
 
 
 def load_config(
-    path: str | os.PathLike | None = None, overrides: list[str] | None = None
+    path: str | os.PathLike | None = None, *, overrides: list[str] | None = None
 ) -> ControllerConfig:
     """The defaults, or the TOML file at ``path``, with ``key=value`` overrides applied."""
     config = ControllerConfig()

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from gaitsym.errors import GaitsymError, InputError
+from gaitsym.vocabulary import ProgressFn
 
 DASK_INSTALL = "pip install 'gaitsym[dask]'"
 """How to install the optional Dask support."""
@@ -77,19 +78,6 @@ class Outcome:
     def ok(self) -> bool:
         """Whether the task returned a value."""
         return self.error is None
-
-
-@dataclass(frozen=True)
-class Counts:
-    """Progress over the items: how many returned, failed, and are running now."""
-
-    items: int
-    done: int = 0
-    failed: int = 0
-    running: int = 0
-
-
-ProgressFn = Callable[[Counts], None]
 
 
 def one_line(exc: BaseException) -> str:
@@ -156,7 +144,9 @@ def run_tasks(
     than in this process (``jobs > 1`` or ``scheduler``); an item is taken from ``items``
     only when it is sent (a lazy sequence keeps only the items in flight in memory).
     ``on_outcome`` is called in this process as each item finishes (in completion order:
-    checkpoint there); ``progress`` with the :class:`Counts` whenever they change. With ``raise_errors`` the first task error is
+    checkpoint there); ``progress(finished, len(items))`` (:data:`gaitsym.vocabulary.ProgressFn`:
+    items that returned or failed, of all items) once at the start and whenever ``finished``
+    changes. With ``raise_errors`` the first task error is
     raised as it was raised (a worker's death as :class:`WorkerLost`) instead of becoming an
     outcome. ``KeyboardInterrupt`` always propagates (pending tasks are cancelled).
     """
@@ -170,9 +160,13 @@ def run_tasks(
         if on_outcome is not None:
             on_outcome(outcome)
 
-    def report(running: int) -> None:
-        if progress is not None:
-            progress(Counts(len(items), state["done"], state["failed"], running))
+    reported = [-1]
+
+    def report(running: int) -> None:  # called as tasks start and finish
+        finished = state["done"] + state["failed"]
+        if progress is not None and finished != reported[0]:
+            reported[0] = finished
+            progress(finished, len(items))
 
     report(0)
     if not items:

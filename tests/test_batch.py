@@ -117,17 +117,19 @@ def test_bad_options_are_refused_before_anything_runs(tmp_path, capsys):
 
 
 def test_the_progress_bar_counts_items(monkeypatch, capsys):
-    from gaitsym.cli._progress import ItemProgress
-    from gaitsym.execution import Counts
+    from gaitsym.cli._progress import Progress
 
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
-    bar = ItemProgress("gaitsym batch replay")
-    bar(Counts(16, 5, 1, 2))
+    bar = Progress("gaitsym batch replay", items=True)
+    bar(6, 16)
     bar.close()
-    assert "6/16: 5 done, 1 failed, 2 running" in capsys.readouterr().err
+    assert "[###########-------------------] 6/16" in capsys.readouterr().err
+    replay = Progress("replaying")
+    replay(512, 2048)
+    assert "25.0%" in capsys.readouterr().err
     monkeypatch.setattr(sys.stderr, "isatty", lambda: False)
-    quiet = ItemProgress("gaitsym batch replay")
-    quiet(Counts(16, 5, 1, 2))
+    quiet = Progress("gaitsym batch replay", items=True)
+    quiet(6, 16)
     assert capsys.readouterr().err == ""
 
 

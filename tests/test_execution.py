@@ -14,7 +14,6 @@ from gaitsym.errors import GaitsymError, InputError
 from gaitsym.execution import (
     DASK_INSTALL,
     LOST,
-    Counts,
     WorkerLost,
     check_execution,
     run_tasks,
@@ -44,22 +43,22 @@ def fail_plain(x: int) -> int:
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_outcomes_are_in_item_order_and_errors_are_one_line_rows(jobs):
     seen: list[int] = []
-    counts: list[Counts] = []
+    counts: list[tuple[int, int | None]] = []
     out = run_tasks(
         square,
         list(range(6)),
         jobs=jobs,
         on_outcome=lambda o: seen.append(o.index),
-        progress=counts.append,
+        progress=lambda done, total: counts.append((done, total)),
     )
     assert [o.index for o in out] == list(range(6))
     assert [o.value for o in out] == [0, 1, 4, None, None, 25]
     assert out[3].error == "item 3: refused second line"
     assert out[4].error.startswith("internal error: ZeroDivisionError: division by zero")
     assert sorted(seen) == list(range(6))
-    last = counts[-1]
-    assert (last.items, last.done, last.failed, last.running) == (6, 4, 2, 0)
-    assert max(c.running for c in counts) <= jobs
+    # (finished, items) from 0, each step once, up to every item (the two failures count)
+    assert counts[0] == (0, 6) and counts[-1] == (6, 6)
+    assert [d for d, _ in counts] == sorted(set(d for d, _ in counts))
 
 
 def test_a_worker_that_dies_is_a_lost_item_and_every_other_item_completes():

@@ -510,7 +510,7 @@ def test_a_topic_on_channels_of_different_types_is_reported_not_merged(tmp_path)
     assert "/hips" not in log.topics
     assert "different message types" in log.undecodable["/hips"]
     with pytest.raises(InputError, match="/hips cannot be decoded"):
-        read_log(path, ["/hips"])
+        read_log(path, topics=["/hips"])
 
 
 @pytest.mark.parametrize("field_byte", [1, 6])  # low and high bytes of the record length
@@ -548,7 +548,7 @@ def test_fast_path_equals_mcap_ros2_on_a_recorded_log(recorded):
 
     _, path, _, _ = recorded
     topics = [T.TOPIC_HIP_ANGLES, T.TOPIC_SEA_STATE, T.TOPIC_CONTROLLER_TICK, T.TOPIC_BO_EPISODE]
-    log = read_log(path, topics)
+    log = read_log(path, topics=topics)
     with open(path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         reference: dict[str, list] = {}

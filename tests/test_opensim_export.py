@@ -422,7 +422,7 @@ def test_exo_torque_is_the_spring_torque_of_the_logged_deflection(tmp_path):
     log = COHORT / "sessions" / "S1.mcap"
     exported = export_opensim(result, tmp_path, trial=trial, exo_log=log, exo_log_start_ns=start_ns)
     assert exported.exo_side == "left"
-    data = read_log(log, [TOPIC_CONTROLLER_TICK, TOPIC_SESSION_INFO])
+    data = read_log(log, topics=[TOPIC_CONTROLLER_TICK, TOPIC_SESSION_INFO])
     ticks = data.topics[TOPIC_CONTROLLER_TICK].to_pandas()
     cfg = from_toml(data.session_info["controller_config_toml"], "S1")
     assert data.session_info["impaired_side"] == "left"

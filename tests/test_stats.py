@@ -321,16 +321,16 @@ def test_pingouin_old_column_spellings_are_mapped():
 
 
 def test_rendering_rounds_only_at_the_end(issue_report):
-    md = stats.render_table1(issue_report.summary, "markdown")
+    md = stats.render_table1(issue_report.summary, fmt="markdown")
     assert "4.78 ± 0.89" in md and "20.30 ± 3.63" in md
     assert issue_report.summary["mean"].iloc[0] == pytest.approx(np.mean(C1), abs=1e-15)
-    tex = stats.render_table1(issue_report.summary, "latex")
+    tex = stats.render_table1(issue_report.summary, fmt="latex")
     assert r"\toprule" in tex and r"\midrule" in tex and r"\bottomrule" in tex
     assert r"4.78 $\pm$ 0.89" in tex
-    csv_lines = stats.render_table1(issue_report.summary, "csv").splitlines()
+    csv_lines = stats.render_table1(issue_report.summary, fmt="csv").splitlines()
     assert csv_lines[0] == "Experimental Conditions,SAP_fle (deg)"
     assert csv_lines[3] == "ASSISTED (Predefined Paras),10.46 ± 2.01"
-    table = json.loads(stats.render_table1(issue_report.summary, "json"))["table"]
+    table = json.loads(stats.render_table1(issue_report.summary, fmt="json"))["table"]
     assert table[0] == {
         "condition": "NORMAL",
         "metric": "SAP_fle",
@@ -373,7 +373,7 @@ def test_latex_reproduces_the_papers_table_cells():
                 }
             )
     summary = pd.DataFrame(records)
-    tex = stats.render_table1(summary, "latex")
+    tex = stats.render_table1(summary, fmt="latex")
     body = [line for line in tex.splitlines() if line.endswith(r"\\")][1:]
     for ours, theirs, cond in zip(body, rows, vocabulary.CONDITIONS):
         cells = [c.strip() for c in ours.removesuffix(r"\\").split("&")]
@@ -390,7 +390,7 @@ def test_no_negative_zero():
             for c in vocabulary.CONDITIONS
         ]
     )
-    assert "-0.00" not in stats.render_table1(summary, "markdown")
+    assert "-0.00" not in stats.render_table1(summary, fmt="markdown")
 
 
 def test_json_interface_and_determinism(issue_report):
@@ -529,7 +529,7 @@ def test_any_conditions_declared_order_and_labels():
         "Baseline",
         "Exo, no assistance",
     ]
-    tex = stats.render_table1(report, "latex")
+    tex = stats.render_table1(report, fmt="latex")
     assert r"Exo \& AAN\_1 &" in tex
     doc = json.loads(report.to_json())
     assert [c["name"] for c in doc["conditions"]] == ["EXO_AAN", "BASELINE", "EXO_OFF"]

@@ -191,7 +191,9 @@ def _cohort():
 
 
 def _cohort_result(phase_source="mocap"):
-    return S.compute_study(S.discover_study(_cohort(), phase_source), phase_source, jobs=2)
+    return S.compute_study(
+        S.discover_study(_cohort(), phase_source), phase_source=phase_source, jobs=2
+    )
 
 
 @pytest.mark.slow
@@ -231,7 +233,7 @@ def test_cohort_golden_table():
     # and Table I as printed (4 rows x 7 metrics, mean +- SD)
     from gaitsym.analysis import stats
 
-    table1 = stats.render_table1(stats.analyze(res.values()).summary, "markdown")
+    table1 = stats.render_table1(stats.analyze(res.values()).summary, fmt="markdown")
     golden_t1 = GOLDEN.with_name("cohort_table1.md")
     if os.environ.get("GAITSYM_UPDATE_GOLDEN"):
         golden_t1.write_text(table1)
@@ -303,7 +305,7 @@ def test_session_trace_and_landscapes_from_a_log(synthetic_hil_log, tmp_path):
         (S.SessionSpec(2, synthetic_hil_log),),
     )
     sd = S.load_session(spec, 2)
-    bo = read_log(synthetic_hil_log, [TOPIC_BO_EPISODE]).topics[TOPIC_BO_EPISODE].to_pandas()
+    bo = read_log(synthetic_hil_log, topics=[TOPIC_BO_EPISODE]).topics[TOPIC_BO_EPISODE].to_pandas()
     tr = sd.trace
     # one row per HIL episode (no protocol.json: the ticks' episode numbers), gains = the BO log's
     assert list(tr["hil_episode"]) == list(range(len(tr)))

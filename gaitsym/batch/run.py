@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,8 +29,9 @@ from gaitsym.batch.results import (
 )
 from gaitsym.control.config import to_toml
 from gaitsym.errors import GaitsymError, InputError
-from gaitsym.execution import Counts, Outcome, check_execution, run_tasks
+from gaitsym.execution import Outcome, check_execution, run_tasks
 from gaitsym.replay.inputs import ReplayOptions, is_rosbag2, replay_file
+from gaitsym.vocabulary import ProgressFn
 
 UPLOAD_LIMIT_BYTES = 64 * 1024 * 1024
 """The largest input sent to the workers as bytes (larger ones: shared storage)."""
@@ -162,9 +163,6 @@ class BatchResult:
         from gaitsym.batch.results import columns
 
         return pd.DataFrame(list(self.rows), columns=list(columns(self.grid)))
-
-
-ProgressFn = Callable[[Counts], None]
 
 
 def batch_replay(

@@ -60,8 +60,9 @@ class Log:
     damage: Damage | None
 
 
-def read_log(path: str | os.PathLike, topics: Iterable[str] | None = None) -> Log:
-    """Read (the intact part of) a log into memory, one :class:`TopicData` per topic.
+def read_log(path: str | os.PathLike, *, topics: Iterable[str] | None = None) -> Log:
+    """Read (the intact part of) the log at ``path`` into memory, one :class:`TopicData`
+    per topic (of ``topics`` only, when given).
 
     Channels that cannot be decoded are listed in ``Log.undecodable``; InputError if one of
     the explicitly requested ``topics`` is undecodable (a requested topic without messages is

@@ -13,7 +13,6 @@ import os
 import shutil
 import tempfile
 import tomllib
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,7 +32,7 @@ from gaitsym.analysis.study.layout import (
 from gaitsym.control.config import config_to_dict, parse_override
 from gaitsym.control.controller import ControllerConfig
 from gaitsym.errors import InputError
-from gaitsym.execution import Counts, TasksFailed, run_tasks
+from gaitsym.execution import TasksFailed, run_tasks
 from gaitsym.fileio import write_folder_atomic, write_text_atomic
 from gaitsym.sim.mocap import POINT_RATE_HZ, MocapNoise, simulate_capture, write_c3d
 from gaitsym.sim.protocol import (
@@ -43,7 +42,7 @@ from gaitsym.sim.protocol import (
     run_session,
 )
 from gaitsym.sim.subject import SubjectParams, draw_subjects
-from gaitsym.vocabulary import CONDITIONS
+from gaitsym.vocabulary import CONDITIONS, ProgressFn
 
 SIMULATION_FILE = "simulation.toml"
 """In each simulated subject folder: the generator and the subject model's parameters."""
@@ -175,9 +174,13 @@ def write_subject(
     folder: Path,
     options: StudyOptions,
     keep_logs: tuple[int, ...],
-    progress: Callable[[str], None] | None = None,
+    progress: ProgressFn | None = None,
 ) -> dict[str, object]:
-    """Simulate both sessions of ``subject`` and write its complete folder at ``folder``."""
+    """Simulate both sessions of ``subject`` and write its complete folder at ``folder``.
+
+    ``options``: the study's; ``keep_logs``: the sessions whose logs are kept;
+    ``progress(sessions_done, 2)`` (:data:`gaitsym.vocabulary.ProgressFn`) before each
+    session and when both are done."""
     tmp = folder.parent / f".{folder.name}.partial"
     if tmp.exists():
         shutil.rmtree(tmp)
@@ -197,11 +200,13 @@ def write_subject(
         results = []
         for session in (1, 2):
             if progress:
-                progress(f"{subject.subject_id} session {session}")
+                progress(session - 1, 2)
             path = tmp / SESSIONS_DIR / _log_name(session)
             results.append(
                 run_session(subject, session, path, controller_config(subject, options.controller))
             )
+        if progress:
+            progress(2, 2)
         rng = np.random.default_rng([subject.seed, subject.index, 3])
         trials: list[dict[str, Any]] = []
         for result in results:
@@ -321,7 +326,7 @@ def load_study_controller(
                 f"override {item}: {key} is not a setting of a simulated study "
                 f"({_PROTOCOL_KEY_OWNER[key]}); remove it"
             )
-    config = load_config(path, overrides)
+    config = load_config(path, overrides=overrides)
     ignored = []
     if path is not None:
         data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
@@ -372,9 +377,9 @@ def simulate_subject(task: tuple[SubjectParams, StudyOptions, tuple[int, ...]]) 
 def simulate_study(
     out: str | Path,
     options: StudyOptions,
-    force: bool = False,
-    progress: Callable[[Counts], None] | None = None,
     *,
+    force: bool = False,
+    progress: ProgressFn | None = None,
     jobs: int = 1,
     scheduler: str | None = None,
 ) -> list[dict[str, object]]:
@@ -383,9 +388,25 @@ def simulate_study(
     Each subject is a task of :func:`gaitsym.execution.run_tasks` (``jobs`` local worker
     processes or the Dask ``scheduler``; 1 = in this process); this process writes each
     subject's folder as it arrives, and ``study.toml`` when every subject is in, so the folder's
-    bytes do not depend on where the subjects ran. ``progress`` gets the subjects' counts.
+    bytes do not depend on where the subjects ran.
     When subjects fail the others are still written and the error lists the failed ones
     (no study.toml).
+
+    Parameters
+    ----------
+    out
+        The study folder to write (it must not hold a study unless ``force``).
+    options
+        What to simulate (:class:`StudyOptions`).
+    force
+        Replace an earlier study in ``out``.
+    progress
+        ``progress(subjects_finished, subjects)`` (:data:`gaitsym.vocabulary.ProgressFn`;
+        finished counts the failed subjects too).
+    jobs
+        Local worker processes (1 = in this process).
+    scheduler
+        The address of a Dask scheduler to run the subjects on instead.
     """
     out = Path(out)
     check_output_folder(out, force)

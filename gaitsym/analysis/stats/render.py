@@ -101,6 +101,7 @@ def _summary_and_conditions(
 
 def render_table1(
     summary: pd.DataFrame | StatsReport,
+    *,
     fmt: str = "markdown",
     conditions: Conditions | None = None,
 ) -> str:
@@ -261,7 +262,7 @@ def render_report_markdown(report: StatsReport) -> str:
     df, p, effect size), every post-hoc p of every method, what was left out, and the notes."""
     out = ["# gaitsym stats report", "", "## Conditions", "", render_design(report)]
     out += ["## Table I (mean ± SD, SD with ddof = 1)", ""]
-    out.append(render_table1(report, "markdown"))
+    out.append(render_table1(report, fmt="markdown"))
     out += ["## Omnibus tests", ""]
     out.append("| metric | test | statistic | df | p | n | k | effect size | significant | note |")
     out.append("|---|---|---|---|---|---|---|---|---|---|")
@@ -328,8 +329,8 @@ def write_report(report: StatsReport, out_dir: str | os.PathLike[str]) -> list[P
             option="out",
         ) from None
     texts = {
-        "table1.csv": render_table1(report, "csv"),
-        "table1.tex": render_table1(report, "latex"),
+        "table1.csv": render_table1(report, fmt="csv"),
+        "table1.tex": render_table1(report, fmt="latex"),
         "stats.json": report.to_json(),
         "stats.md": render_report_markdown(report),
         "values.csv": render_values_csv(report.values),

@@ -564,8 +564,8 @@ def _design_notes(report_tests: pd.DataFrame, summary: pd.DataFrame) -> list[str
 
 def analyze(
     values: pd.DataFrame,
-    alpha: float = 0.05,
     *,
+    alpha: float = 0.05,
     conditions: Conditions | None = None,
     skipped: Sequence[Mapping[str, str]] = (),
     notes: Sequence[str] = (),
@@ -575,7 +575,8 @@ def analyze(
 
     ``values`` is validated first (:func:`validate_values` with ``conditions``, default the
     paper's four), so any DataFrame with the columns subject, condition, metric, value is
-    accepted. Group sizes may differ: a condition with fewer than :data:`MIN_GROUP_SIZE`
+    accepted. ``alpha``: the significance level (0 < alpha < 1). Group sizes may differ: a
+    condition with fewer than :data:`MIN_GROUP_SIZE`
     subjects of a metric is left out of that metric's tests (``StatsReport.excluded`` says
     why). ``skipped`` (:data:`SKIPPED_KEYS` entries) and ``notes`` are what the caller left
     out before (e.g. trials that could not be analysed); they are carried into the report.

@@ -9,7 +9,6 @@ collects every per-trial failure into one error.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,7 +29,7 @@ from gaitsym.analysis.study.layout import (
 )
 from gaitsym.analysis.study.session import load_session, with_participation
 from gaitsym.errors import GaitsymError, InputError
-from gaitsym.vocabulary import AVERAGING, METRICS, PHASE_SOURCES, quantity_unit
+from gaitsym.vocabulary import AVERAGING, METRICS, PHASE_SOURCES, ProgressFn, quantity_unit
 
 
 class BadTrialsError(InputError):
@@ -158,7 +157,7 @@ def _load_control(log: Path) -> tuple[pd.DataFrame, Any]:
     from gaitsym.control.sea import SpringCurve
     from gaitsym.logs import TOPIC_CONTROLLER_TICK, TOPIC_SESSION_INFO, read_log
 
-    data = read_log(log, [TOPIC_CONTROLLER_TICK, TOPIC_SESSION_INFO])
+    data = read_log(log, topics=[TOPIC_CONTROLLER_TICK, TOPIC_SESSION_INFO])
     if TOPIC_CONTROLLER_TICK not in data.topics:
         raise InputError(
             f"{log}: no {TOPIC_CONTROLLER_TICK} messages (the controller phase and exo "
@@ -351,8 +350,8 @@ def _task(args: tuple) -> Any:
 
 def compute_study(
     study: Study,
-    phase_source: str = "mocap",
     *,
+    phase_source: str = "mocap",
     averaging: str = "strides",
     n_s: int = 3,
     jobs: int = 1,
@@ -360,7 +359,7 @@ def compute_study(
     session_subject: str | None = None,
     session: int = 2,
     skip_bad_trials: bool = False,
-    progress: Callable[[int, int], None] | None = None,
+    progress: ProgressFn | None = None,
     model: str = "filtered",
     scheduler: str | None = None,
 ) -> StudyResult:
@@ -374,7 +373,38 @@ def compute_study(
     then the rest is computed and :attr:`StudyResult.skipped` lists what was left out. HPI is
     relative to ``study.conditions.reference``. With ``session_subject``, that subject's
     session log is also read (in the same worker pool) into ``StudyResult.session``
-    (:func:`load_session` with the participation)."""
+    (:func:`load_session` with the participation).
+
+    Parameters
+    ----------
+    study
+        The study (:func:`gaitsym.analysis.study.load_study`).
+    phase_source
+        ``mocap`` (the motion-capture strides) or ``controller`` (the controller's phase
+        from the session logs): docs/metrics.md.
+    averaging
+        ``strides`` (each condition's strides pooled per side) or ``rolling`` (the
+        controller's rolling mean over ``n_s`` strides): docs/metrics.md, eqs. 15-16.
+    n_s
+        The strides of the rolling mean (N_s).
+    jobs
+        Local worker processes (1 = in this process).
+    use_logs
+        Read the session logs for the human-only HPI and the episode of each trial.
+    session_subject
+        A subject whose session log ``session`` is read for the session figures.
+    session
+        The session of ``session_subject`` (1 or 2).
+    skip_bad_trials
+        Compute the rest when trials cannot be analysed instead of raising.
+    progress
+        ``progress(tasks_finished, tasks)`` (:data:`gaitsym.vocabulary.ProgressFn`; one
+        task per subject, plus one for the session log).
+    model
+        The processing model of every trial (docs/biomechanics.md).
+    scheduler
+        The address of a Dask scheduler to run the subjects on instead of ``jobs``.
+    """
     if phase_source not in PHASE_SOURCES:
         raise InputError(
             f"phase source {phase_source!r}: expected one of {', '.join(PHASE_SOURCES)}"
@@ -398,9 +428,6 @@ def compute_study(
                 f"{chosen[0].folder}: no log of session {session} for the session figures"
             )
         tasks.insert(0, ("session", chosen[0], session))  # the longest task first
-    total = len(tasks)
-    if progress:
-        progress(0, total)
     from gaitsym.execution import run_tasks
 
     if jobs > 1 or scheduler is not None:
@@ -409,12 +436,8 @@ def compute_study(
         import gaitsym.control.config
         import gaitsym.logs  # noqa: F401
 
-    def counts(c: Any) -> None:
-        if progress and (c.done or c.failed):
-            progress(c.done + c.failed, total)
-
     outcomes = run_tasks(
-        _task, tasks, jobs=jobs, scheduler=scheduler, raise_errors=True, progress=counts
+        _task, tasks, jobs=jobs, scheduler=scheduler, raise_errors=True, progress=progress
     )
     results = [o.value for o in outcomes]
     session_data = None

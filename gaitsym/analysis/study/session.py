@@ -51,7 +51,7 @@ def load_session(
             f"{spec.folder}: no log of session {session} (protocol.json 'sessions' "
             f"{SESSION_KEY.format(session=session)})"
         )
-    data = read_log(log, [TOPIC_CONTROLLER_TICK, TOPIC_BO_EPISODE, TOPIC_SESSION_INFO])
+    data = read_log(log, topics=[TOPIC_CONTROLLER_TICK, TOPIC_BO_EPISODE, TOPIC_SESSION_INFO])
     if TOPIC_CONTROLLER_TICK not in data.topics:
         raise InputError(f"{log}: no {TOPIC_CONTROLLER_TICK} messages")
     ticks = data.topics[TOPIC_CONTROLLER_TICK].to_pandas()
