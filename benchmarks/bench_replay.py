@@ -5,8 +5,11 @@ through the real loop and recorder, then measures, in this one run:
 
 - end-to-end verified replay (decode + controller + compare) as a multiple of real time,
 - the bare decode of the same file (all topics the replay reads) for comparison,
+- the same replay keeping the ticks in memory (``keep_ticks=True``, the library default:
+  ``ReplayResult.tick_table``) as a ratio to the streaming one (``keep_ticks=False``, the
+  command line's),
 - peak memory of the replay of a 10-minute and of a 60-minute log (each in a fresh
-  process, VmHWM), to show that streaming keeps it flat.
+  process, VmHWM), streaming (flat) and keeping the ticks (grows with the log).
 
 Prints medians of the repeats. Never asserts anything: the machine is shared and noisy.
 """
@@ -28,7 +31,7 @@ from pathlib import Path
 MEMORY_SNIPPET = """
 import json, sys
 from gaitsym.replay import replay_log
-r = replay_log(sys.argv[1])
+r = replay_log(sys.argv[1], keep_ticks=sys.argv[2] == "keep")
 hwm = [l for l in open("/proc/self/status") if l.startswith("VmHWM")][0].split()[1]
 print(json.dumps({"verdict": r.verdict, "ticks": r.ticks, "maxrss_mb": int(hwm) / 1024}))
 """
@@ -69,15 +72,20 @@ def main() -> None:
         record(log, args.minutes)
         record_s = time.perf_counter() - t0
         session_s = 60.0 * args.minutes
-        replay_times, decode_times = [], []
+        replay_times, decode_times, kept_times = [], [], []
         for _ in range(args.repeat):
             t0 = time.perf_counter()
             n = bare_decode(log)
             decode_times.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
-            result = replay_log(log)
+            result = replay_log(log, keep_ticks=False)
             replay_times.append(time.perf_counter() - t0)
             assert result.verdict == "match", result.first_divergence
+            t0 = time.perf_counter()
+            kept = replay_log(log)
+            kept_times.append(time.perf_counter() - t0)
+            kept_mb = kept.tick_table.memory_usage(index=True, deep=True).sum() / 1e6
+            del kept
         rep = statistics.median(replay_times)
         dec = statistics.median(decode_times)
         print(f"controller modules: {'compiled (mypyc)' if compiled else 'pure Python'}")
@@ -92,25 +100,38 @@ def main() -> None:
         print(
             f"{'bare decode':24s}{dec:10.3f}{session_s / dec:14.0f}{dec / result.ticks * 1e6:10.2f}"
         )
+        kep = statistics.median(kept_times)
+        print(
+            f"{'replay keeping ticks':24s}{kep:10.3f}{session_s / kep:14.0f}{kep / result.ticks * 1e6:10.2f}"
+        )
         print(f"decode share of replay: {dec / rep * 100:.0f} %   (repeats: {args.repeat})")
+        print(
+            f"keeping the ticks: {kep / rep:.2f}x the streaming replay; tick_table "
+            f"{kept_mb:.1f} MB = {kept_mb * 1e6 / result.ticks:.0f} bytes per tick"
+        )
 
         rows = []
         for minutes in args.memory_minutes:
             path = Path(tmp) / f"mem_{minutes:g}.mcap"
             record(path, minutes)
-            out = subprocess.run(
-                [sys.executable, "-c", MEMORY_SNIPPET, str(path)],
-                check=True,
-                capture_output=True,
-                text=True,
-                cwd=tmp,
-            )
-            info = json.loads(out.stdout)
-            rows.append((minutes, path.stat().st_size / 1e6, info["maxrss_mb"], info["verdict"]))
+            peaks = []
+            for mode in ("stream", "keep"):
+                out = subprocess.run(
+                    [sys.executable, "-c", MEMORY_SNIPPET, str(path), mode],
+                    check=True,
+                    capture_output=True,
+                    text=True,
+                    cwd=tmp,
+                )
+                info = json.loads(out.stdout)
+                peaks.append(info["maxrss_mb"])
+            rows.append((minutes, path.stat().st_size / 1e6, *peaks, info["verdict"]))
             path.unlink()
-        print(f"{'log minutes':>12s}{'file MB':>10s}{'peak RSS MB':>14s}  verdict")
-        for minutes, size, rss, verdict in rows:
-            print(f"{minutes:12g}{size:10.1f}{rss:14.1f}  {verdict}")
+        print(
+            f"{'log minutes':>12s}{'file MB':>10s}{'peak RSS MB':>14s}{'keeping ticks':>15s}  verdict"
+        )
+        for minutes, size, rss, rss_kept, verdict in rows:
+            print(f"{minutes:12g}{size:10.1f}{rss:14.1f}{rss_kept:15.1f}  {verdict}")
 
 
 if __name__ == "__main__":

@@ -261,3 +261,11 @@ def test_a_trial_and_its_c3d_in_long_format_hold_the_same_numbers():
     assert f"/{n_left} usable" in text
     mean_rom = trial.summary()["rom_deg"].iloc[0]
     assert f"{mean_rom:.6g}" in check_html(trial._repr_html_())
+
+
+def test_the_stated_memory_per_tick_is_the_tables(hips_csv):
+    from gaitsym.replay.outputs import TICK_BYTES
+
+    result = replay_csv(hips_csv, impaired_side="right")
+    ticks = result.tick_table  # open loop, no encoders: no matches_log, theta_deg, q_deg
+    assert ticks.memory_usage(index=False).sum() == (TICK_BYTES - 1 - 16) * len(ticks)

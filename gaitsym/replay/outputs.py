@@ -23,9 +23,10 @@ from gaitsym.hardware.recording import TICK_DTYPE, TICK_FIELDS, episode_fields
 from gaitsym.logs import topics
 from gaitsym.replay.compare import same_rows
 
-TICK_BYTES = 8 * len(TICK_FIELDS) + 1 + 8 * 4
-"""Memory of one kept tick row (the TickOutput fields, ``matches_log`` and the four input
-columns): about 233 bytes, about 210 MB per hour of log at 250 Hz."""
+TICK_BYTES = 8 * (1 + len(TICK_FIELDS)) + 1 + 8 * 4
+"""Memory of one kept tick row (``time_s``, the TickOutput fields, ``matches_log`` and the
+four input columns): 241 bytes (``DataFrame.memory_usage`` agrees), about 220 MB per hour
+of log at 250 Hz."""
 
 
 class TableWriter:
@@ -79,13 +80,10 @@ class TableWriter:
             return
         if self._t0 is None:
             self._t0 = int(t[0])
-        frame = pd.DataFrame(
-            {"time_s": (t - self._t0) * 1e-9, **{k: replayed[k] for k in TICK_FIELDS}}
-        )
+        columns = {"time_s": (t - self._t0) * 1e-9, **{k: replayed[k] for k in TICK_FIELDS}}
         if logged is not None:
-            frame["matches_log"] = same_rows(logged, replayed)
-        for name, values in (inputs or {}).items():
-            frame[name] = values
+            columns["matches_log"] = same_rows(logged, replayed)
+        frame = pd.DataFrame({**columns, **(inputs or {})})
         if self.keep:
             self._frames.append(frame)
         if self.kind == "csv":

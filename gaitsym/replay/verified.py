@@ -154,10 +154,10 @@ def replay_log(
         The side to assume, ``"left"`` or ``"right"`` (an open-loop replay needs it when the
         log does not say it).
     keep_ticks
-        Keep one row per replayed tick in memory as :attr:`ReplayResult.tick_table` (about
-        :data:`~gaitsym.replay.outputs.TICK_BYTES` = 233 bytes per tick, 210 MB per hour of
-        log at 250 Hz, twice that briefly while the table is assembled). False for long
-        logs: memory then does not grow with the log, and ``tick_table`` raises.
+        Keep one row per replayed tick in memory as :attr:`ReplayResult.tick_table`
+        (:data:`~gaitsym.replay.outputs.TICK_BYTES` = 241 bytes per tick, about 220 MB per
+        hour of log at 250 Hz, twice that briefly while the table is assembled). False for
+        long logs: memory then does not grow with the log, and ``tick_table`` raises.
 
     Returns
     -------
