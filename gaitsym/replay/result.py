@@ -26,9 +26,8 @@ from gaitsym.replay.compare import Divergence, json_number
 if TYPE_CHECKING:
     import pandas as pd
 
-EPISODE_COLUMNS = tuple(
-    f.name for f in fields(EpisodeResult) if f.type in ("int", "float", "bool", "str")
-)
+_SCALARS = (int, float, bool, str, "int", "float", "bool", "str")  # annotations or their text
+EPISODE_COLUMNS = tuple(f.name for f in fields(EpisodeResult) if f.type in _SCALARS)
 """Columns of :attr:`ReplayResult.episode_table`: the scalar fields of
 :class:`~gaitsym.control.hil.EpisodeResult`, in its order."""
 
