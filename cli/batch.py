@@ -79,7 +79,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run_batch(args: argparse.Namespace, grid: list[str] | None = None) -> int:
     """Run ``gaitsym batch replay`` (``grid`` None) or ``gaitsym sweep``; print; exit code."""
     from gaitsym.batch import ResultsExist, batch_replay, sweep
-    from gaitsym.cli._progress import ItemProgress
+    from gaitsym.cli._progress import Progress
     from gaitsym.errors import InputError
 
     if args.checkpoint_every < 1:
@@ -95,7 +95,7 @@ def run_batch(args: argparse.Namespace, grid: list[str] | None = None) -> int:
         **where,
     }
     label = "gaitsym sweep" if grid is not None else "gaitsym batch replay"
-    bar = ItemProgress(label, enabled=not args.quiet)
+    bar = Progress(label, enabled=not args.quiet, items=True)
     common["progress"] = bar
     try:
         if grid is None:
@@ -154,7 +154,7 @@ def render(result: Any) -> str:
                 f"{head}: {r['verdict']}, {r['ticks']} ticks, mean |e_theta_fle| "
                 f"{_num(r['mean_abs_e_theta_fle_deg'])} deg, |e_varphi_fle| "
                 f"{_num(r['mean_abs_e_varphi_fle'])}, BO K_theta {_num(r['bo_k_theta'])} "
-                f"K_varphi {_num(r['bo_k_phi'])}"
+                f"K_varphi {_num(r['bo_k_varphi'])}"
                 + (
                     f" after {r['bo_episodes_to_stop']} episodes"
                     if r["bo_episodes_to_stop"]

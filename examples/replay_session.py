@@ -3,7 +3,8 @@
     python examples/replay_session.py [LOG.mcap] [OUT_DIR]
 
 Without LOG.mcap the first session log shipped in data/cohort is used (a session-2 log,
-with the Bayesian optimisation, when there is one). Writes replay_ticks.parquet and
+with the Bayesian optimisation, when there is one). The replayed ticks and episodes come
+back in memory (``result.tick_table``, ``result.episode_table``: pandas DataFrames); writes
 replay.png/.pdf into OUT_DIR (default ./replay_out). Only the public API is used
 (tests/public_api.py says what that is).
 """
@@ -12,8 +13,6 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-
-import pandas as pd
 
 import gaitsym
 from gaitsym.analysis import replay_figure
@@ -32,21 +31,9 @@ def main(argv: list[str]) -> int:
     out.mkdir(parents=True, exist_ok=True)
     log = Path(argv[1]) if len(argv) > 1 and argv[1] else default_log()
 
-    table = out / "replay_ticks.parquet"
-    result = gaitsym.replay_log(log, table_path=table)  # verified, bit-for-bit replay
-    ticks = pd.read_parquet(table)
-    episodes = pd.DataFrame(
-        [
-            {
-                "index": e.index,
-                "k_theta": e.k_theta,
-                "k_varphi": e.k_varphi,
-                "objective": e.objective,
-                "phase": e.phase,
-            }
-            for e in result.episodes
-        ]
-    )
+    result = gaitsym.replay_log(log)  # verified, bit-for-bit replay
+    ticks = result.tick_table  # one row per replayed tick (the columns of --table)
+    episodes = result.episode_table  # one row per HIL episode
     replay_figure(
         ticks,
         episodes,
@@ -57,7 +44,7 @@ def main(argv: list[str]) -> int:
         f"{log}: {result.ticks} ticks, {result.duration_s:.1f} s, verdict {result.verdict}, "
         f"{len(result.episodes)} episodes"
     )
-    print(f"wrote {table} and {out}/replay.png/.pdf")
+    print(f"wrote {out}/replay.png/.pdf")
     return 0 if result.verdict in ("match", "open-loop") else 1
 
 

@@ -6,6 +6,8 @@ the analysis, the plots and the command line can all use it without loading pand
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 SIDES: tuple[str, ...] = ("left", "right")
 """The two legs, in the order every per-side table uses."""
 
@@ -41,6 +43,42 @@ METRIC_UNITS: dict[str, str] = {
 }
 """Unit of each metric ("" = dimensionless)."""
 
+UNIT_SUFFIXES: tuple[tuple[str, str], ...] = (
+    ("_nm_per_kg", "N m/kg"),
+    ("_deg", "deg"),
+    ("_pct", "%"),
+    ("_rad_s", "rad/s"),
+    ("_rad", "rad"),
+    ("_nm", "N m"),
+    ("_hz", "Hz"),
+    ("_s", "s"),
+    ("_m", "m"),
+    ("_n", "N"),
+)
+"""A quantity's name ends in its unit (before a side suffix ``_hlth``, ``_imp``, ``_left``,
+``_right``): the suffix and the unit it spells, longest first."""
+
+
+def quantity_unit(name: str) -> str:
+    """The unit of a quantity named the gaitsym way: a Table I metric's
+    (:data:`METRIC_UNITS`; ``HPI_human`` is HPI's), else the unit its name ends in
+    (:data:`UNIT_SUFFIXES`, e.g. ``rom_imp_deg`` -> ``deg``, ``stride_s_hlth`` -> ``s``),
+    else "" (a count, a fraction of the gait cycle or a ratio)."""
+    if name in METRIC_UNITS:
+        return METRIC_UNITS[name]
+    if name.startswith("HPI"):
+        return ""
+    stem = name
+    for side in ("_hlth", "_imp", "_left", "_right"):
+        if stem.endswith(side):
+            stem = stem[: -len(side)]
+            break
+    for suffix, unit in UNIT_SUFFIXES:
+        if stem.endswith(suffix):
+            return unit
+    return ""
+
+
 METRIC_DECIMALS: dict[str, int] = {
     "SAP_fle": 2,
     "TAP_fle": 2,
@@ -69,3 +107,14 @@ CONTROL_RATE_HZ = 250
 
 CONTROL_PERIOD_NS = 1_000_000_000 // CONTROL_RATE_HZ
 """One control period in nanoseconds (4 ms)."""
+
+
+ProgressFn = Callable[[int, "int | None"], None]
+"""The one shape of every ``progress`` callback in gaitsym: ``progress(done, total)``.
+
+``done`` is the work finished so far and ``total`` the whole (None when it is not known),
+in the unit the function's docstring names: bytes read of the input's bytes for a replay,
+finished items (succeeded or failed) of all items for a study, a simulation or a batch.
+It is called when ``done`` changes (and once with ``done = 0`` where the total is known
+before any work), from the process that called the function, never concurrently. The
+command line's progress bar (``gaitsym.cli._progress.Progress``) is one."""

@@ -33,7 +33,7 @@ EXPECTED = {
             "hip_angles.png",
         ),
     ),
-    "replay_session.py": (True, ("replay_ticks.parquet", "replay.png", "replay.pdf")),
+    "replay_session.py": (True, ("replay.png", "replay.pdf")),
     "tutorial.py": (True, ("table1.md",)),
     "objective_landscape.py": (False, ("landscape.csv", "landscape.png", "landscape.pdf")),
 }

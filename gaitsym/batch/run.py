@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import tempfile
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,8 +30,9 @@ from gaitsym.batch.results import (
 )
 from gaitsym.control.config import to_toml
 from gaitsym.errors import GaitsymError, InputError
-from gaitsym.execution import Counts, Outcome, check_execution, run_tasks
+from gaitsym.execution import Outcome, check_execution, run_tasks
 from gaitsym.replay.inputs import ReplayOptions, is_rosbag2, replay_file
+from gaitsym.vocabulary import ProgressFn
 
 UPLOAD_LIMIT_BYTES = 64 * 1024 * 1024
 """The largest input sent to the workers as bytes (larger ones: shared storage)."""
@@ -77,7 +78,7 @@ def replay_item(item: ReplayItem) -> dict[str, Any]:
 
 def _replay_at(where: Path, item: ReplayItem) -> dict[str, Any]:
     try:
-        result = replay_file(where, item.options, extra_overrides=item.overrides)
+        result = replay_file(where, item.options, extra_overrides=item.overrides, keep_ticks=False)
     except GaitsymError as exc:  # name the input as the client knows it, wherever it ran
         raise InputError(str(exc).replace(str(where), item.input)) from None
     damaged = result.damaged
@@ -186,9 +187,6 @@ class BatchResult:
         from gaitsym.batch.results import columns
 
         return pd.DataFrame(list(self.rows), columns=list(columns(self.grid)))
-
-
-ProgressFn = Callable[[Counts], None]
 
 
 def batch_replay(

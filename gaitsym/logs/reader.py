@@ -70,7 +70,7 @@ class Log:
     damage: Damage | None
 
 
-def read_log(path: str | os.PathLike, topics: Iterable[str] | None = None) -> Log:
+def read_log(path: str | os.PathLike, *, topics: Iterable[str] | None = None) -> Log:
     """Read (the intact part of) the MCAP log at ``path`` into memory, one :class:`TopicData`
     per topic (``topics``: only these; default every topic).
 

@@ -9,7 +9,6 @@ collects every per-trial failure into one error.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,6 +16,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from gaitsym._display import html_summary, long_table, short_repr
 from gaitsym.analysis import metrics as _m
 from gaitsym.analysis.conditions import DEFAULT_CONDITIONS, Conditions
 from gaitsym.analysis.study.layout import (
@@ -29,7 +29,7 @@ from gaitsym.analysis.study.layout import (
 )
 from gaitsym.analysis.study.session import load_session, with_participation
 from gaitsym.errors import GaitsymError, InputError
-from gaitsym.vocabulary import AVERAGING, METRICS, PHASE_SOURCES
+from gaitsym.vocabulary import AVERAGING, METRICS, PHASE_SOURCES, ProgressFn, quantity_unit
 
 
 class BadTrialsError(InputError):
@@ -128,7 +128,44 @@ class StudyResult:
         return [b.to_dict() for b in self.skipped]
 
     def to_pandas(self) -> pd.DataFrame:
-        return self.table.copy()
+        """The metrics table in long format (docs/metrics.md, "Results as tables"): one row
+        per subject, condition and quantity, columns ``subject, condition, impaired_side,
+        quantity, value, unit``. The quantities are every numeric column of :attr:`table`
+        in its order (the seven Table I metrics first among them); an undefined value is
+        NaN here (:meth:`values`, the statistics' input, leaves it out)."""
+        ids = ["subject", "condition", "impaired_side"]
+        names = [
+            c
+            for c in self.table.columns
+            if c not in ids and pd.api.types.is_numeric_dtype(self.table[c])
+        ]
+        return long_table(self.table, ids, names, quantity_unit)
+
+    def _summary(self) -> list[tuple[str, Any]]:
+        return [
+            ("root", self.root),
+            ("subjects", int(self.table["subject"].nunique()) if len(self.table) else 0),
+            ("conditions", len(self.conditions)),
+            ("rows", len(self.table)),
+            ("trials", len(self.trials)),
+            ("phase_source", self.phase_source),
+            ("averaging", self.averaging),
+            ("warnings", len(self.warnings)),
+            ("skipped", len(self.skipped)),
+        ]
+
+    def __repr__(self) -> str:
+        return short_repr("StudyResult", self._summary())
+
+    def _repr_html_(self) -> str:
+        cols = [c for c in ("subject", "condition", *METRICS) if c in self.table.columns]
+        return html_summary(
+            "StudyResult",
+            self._summary(),
+            [("metrics (Table I columns)", self.table.loc[:, cols])],
+            [*self.warnings, *self.left_out],
+            max_rows=40,
+        )
 
 
 def _load_control(log: Path) -> tuple[pd.DataFrame, Any]:
@@ -137,7 +174,7 @@ def _load_control(log: Path) -> tuple[pd.DataFrame, Any]:
     from gaitsym.control.sea import SpringCurve
     from gaitsym.logs import TOPIC_CONTROLLER_TICK, TOPIC_SESSION_INFO, read_log
 
-    data = read_log(log, [TOPIC_CONTROLLER_TICK, TOPIC_SESSION_INFO])
+    data = read_log(log, topics=[TOPIC_CONTROLLER_TICK, TOPIC_SESSION_INFO])
     if TOPIC_CONTROLLER_TICK not in data.topics:
         raise InputError(
             f"{log}: no {TOPIC_CONTROLLER_TICK} messages (the controller phase and exo "
@@ -338,8 +375,8 @@ def _task(args: tuple) -> Any:
 
 def compute_study(
     study: Study,
-    phase_source: str = "mocap",
     *,
+    phase_source: str = "mocap",
     averaging: str = "strides",
     n_s: int = 3,
     jobs: int = 1,
@@ -347,7 +384,7 @@ def compute_study(
     session_subject: str | None = None,
     session: int = 2,
     skip_bad_trials: bool = False,
-    progress: Callable[[int, int], None] | None = None,
+    progress: ProgressFn | None = None,
     model: str = "filtered",
     scheduler: str | None = None,
 ) -> StudyResult:
@@ -361,17 +398,40 @@ def compute_study(
     then the rest is computed and :attr:`StudyResult.skipped` lists what was left out. HPI is
     relative to ``study.conditions.reference``. With ``session_subject``, that subject's
     session log is also read (in the same worker pool) into ``StudyResult.session``
-    (:func:`load_session` with the participation), ``session`` (default 2) being the session
-    number of that log. ``progress(done, total)`` is called as subjects finish.
+    (:func:`load_session` with the participation).
 
-    ``phase_source``: the gait phase of TAP and SI_TOA, ``"mocap"`` (each leg's heel strikes,
-    default) or ``"controller"`` (the logged corrected phase varphi, eq. 14; needs the session
-    logs). ``averaging``: ``"strides"`` (the mean over every stride, default) or ``"rolling"``
-    (running means over ``n_s`` consecutive strides, eqs. 15-16; ``n_s`` default 3).
-    ``use_logs`` (default True): read the session logs also for the mocap phase, for the
-    exoskeleton's torque behind the human-only hip moment (HPI_human). ``model``: the
-    processing model of :func:`gaitsym.biomech.trial.analyse_trial` (``"filtered"`` default,
-    or ``"pig"``).
+    Parameters
+    ----------
+    study
+        The study (:func:`gaitsym.analysis.study.load_study`).
+    phase_source
+        The gait phase of TAP and SI_TOA: ``"mocap"`` (each leg's heel strikes, default) or
+        ``"controller"`` (the logged corrected phase varphi, eq. 14; needs the session logs):
+        docs/metrics.md.
+    averaging
+        ``"strides"`` (the mean over every stride, default) or ``"rolling"`` (running means
+        over ``n_s`` consecutive strides, eqs. 15-16): docs/metrics.md.
+    n_s
+        The strides of the rolling mean (N_s, default 3).
+    jobs
+        Local worker processes (1 = in this process).
+    use_logs
+        Default True: read the session logs also for the mocap phase, for the exoskeleton's
+        torque behind the human-only hip moment (HPI_human) and the episode of each trial.
+    session_subject
+        A subject whose session log ``session`` is read for the session figures.
+    session
+        The session of ``session_subject`` (1 or 2; default 2).
+    skip_bad_trials
+        Compute the rest when trials cannot be analysed instead of raising.
+    progress
+        ``progress(tasks_finished, tasks)`` (:data:`gaitsym.vocabulary.ProgressFn`; one
+        task per subject, plus one for the session log).
+    model
+        The processing model of every trial (:func:`gaitsym.biomech.trial.analyse_trial`:
+        ``"filtered"`` default, or ``"pig"``; docs/biomechanics.md).
+    scheduler
+        The address of a Dask scheduler to run the subjects on instead of ``jobs``.
     """
     if phase_source not in PHASE_SOURCES:
         raise InputError(
@@ -396,9 +456,6 @@ def compute_study(
                 f"{chosen[0].folder}: no log of session {session} for the session figures"
             )
         tasks.insert(0, ("session", chosen[0], session))  # the longest task first
-    total = len(tasks)
-    if progress:
-        progress(0, total)
     from gaitsym.execution import run_tasks
 
     if jobs > 1 or scheduler is not None:
@@ -407,12 +464,8 @@ def compute_study(
         import gaitsym.control.config
         import gaitsym.logs  # noqa: F401
 
-    def counts(c: Any) -> None:
-        if progress and (c.done or c.failed):
-            progress(c.done + c.failed, total)
-
     outcomes = run_tasks(
-        _task, tasks, jobs=jobs, scheduler=scheduler, raise_errors=True, progress=counts
+        _task, tasks, jobs=jobs, scheduler=scheduler, raise_errors=True, progress=progress
     )
     results = [o.value for o in outcomes]
     session_data = None
