@@ -160,13 +160,18 @@ def run_tasks(
         if on_outcome is not None:
             on_outcome(outcome)
 
-    reported = [-1]
+    reported: list[tuple[int, int]] = []
+    item_status = getattr(progress, "item_status", None)  # see ProgressFn
 
     def report(running: int) -> None:  # called as tasks start and finish
         finished = state["done"] + state["failed"]
-        if progress is not None and finished != reported[0]:
-            reported[0] = finished
-            progress(finished, len(items))
+        now = (finished, running if item_status is not None else 0)
+        if progress is None or reported[-1:] == [now]:
+            return
+        reported[:] = [now]
+        if item_status is not None:
+            item_status(state["failed"], running)
+        progress(finished, len(items))
 
     report(0)
     if not items:

@@ -117,4 +117,10 @@ in the unit the function's docstring names: bytes read of the input's bytes for 
 finished items (succeeded or failed) of all items for a study, a simulation or a batch.
 It is called when ``done`` changes (and once with ``done = 0`` where the total is known
 before any work), from the process that called the function, never concurrently. The
-command line's progress bar (``gaitsym.cli._progress.Progress``) is one."""
+command line's progress bar (``gaitsym.cli._progress.Progress``) is one.
+
+Work counted in items (:func:`gaitsym.execution.run_tasks` and what runs on it: batch
+replays, sweeps, simulations, studies) tells a callback more when it has an
+``item_status(failed, running)`` method (the CLI's bar has one): it is called just before
+``progress(done, total)`` with the failed items among ``done`` and the items running now. A
+plain function is only ever called as ``progress(done, total)``."""

@@ -122,8 +122,12 @@ def test_the_progress_bar_counts_items(monkeypatch, capsys):
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
     bar = Progress("gaitsym batch replay", items=True)
     bar(6, 16)
+    bar.item_status(1, 2)
+    bar(7, 16)
     bar.close()
-    assert "[###########-------------------] 6/16" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "[###########-------------------] 6/16" in err
+    assert "7/16 (1 failed, 2 running)" in err
     replay = Progress("replaying")
     replay(512, 2048)
     assert "25.0%" in capsys.readouterr().err

@@ -61,6 +61,28 @@ def test_outcomes_are_in_item_order_and_errors_are_one_line_rows(jobs):
     assert [d for d, _ in counts] == sorted(set(d for d, _ in counts))
 
 
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_callback_with_item_status_also_hears_failed_and_running_items(jobs):
+    class Bar:
+        def __init__(self):
+            self.calls: list[tuple[int, int, int]] = []
+            self.status = (0, 0)
+
+        def item_status(self, failed, running):
+            self.status = (failed, running)
+
+        def __call__(self, done, total):
+            self.calls.append((done, *self.status))
+
+    bar = Bar()
+    run_tasks(square, list(range(6)), jobs=jobs, progress=bar)
+    # items 3 and 4 fail (see square); at most `jobs` run at once; all finish
+    assert bar.calls[-1] == (6, 2, 0)
+    assert all(0 <= running <= jobs for _, _, running in bar.calls)
+    assert any(running > 0 for _, _, running in bar.calls)
+    assert [f for _, f, _ in bar.calls] == sorted(f for _, f, _ in bar.calls)
+
+
 def test_a_worker_that_dies_is_a_lost_item_and_every_other_item_completes():
     out = run_tasks(die_on_five, list(range(8)), jobs=2)
     assert [o.value for o in out if o.index != 5] == [-i for i in range(8) if i != 5]
