@@ -38,10 +38,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--logs",
-        choices=("all", "first", "first-s1", "none"),
         default="all",
-        help="session logs to keep: all subjects' (default), the first subject's, the first "
-        "subject's session 1 only, none",
+        metavar="WHICH",
+        help="session logs to keep: all (default: every subject's), first (the first "
+        "subject's), first-s1 (the first subject's session 1), none, or a list of "
+        "SUBJECT:SESSION items such as SIM03:S2 or SIM01:S1,SIM03:S2 (recorded in study.toml)",
     )
     parser.add_argument(
         "--set",

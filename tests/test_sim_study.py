@@ -14,7 +14,7 @@ from gaitsym.biomech.subject import load_subject
 from gaitsym.cli.main import main
 from gaitsym.errors import InputError
 from gaitsym.sim import study as study_mod
-from gaitsym.sim.study import StudyOptions, simulate_study
+from gaitsym.sim.study import StudyOptions, parse_log_spec, simulate_study
 
 pytestmark = pytest.mark.slow  # end to end: simulated sessions and studies
 
@@ -128,6 +128,27 @@ def test_options_validate_themselves():
         StudyOptions(subjects=1, seed=1, logs="some")
 
 
+@pytest.mark.parametrize(
+    "logs, message",
+    [
+        ("SIM03", "SUBJECT:SESSION"),
+        ("SIM01:S3", "sessions S1, S2"),
+        ("SIM04:S2", "subject 'SIM04' is not in a study of 3 subject"),
+        ("SIM01:S1,,SIM02:S2", "SUBJECT:SESSION"),
+    ],
+)
+def test_a_log_list_names_known_subjects_and_sessions(logs, message):
+    with pytest.raises(InputError, match=message):
+        StudyOptions(subjects=3, seed=1, logs=logs)
+
+
+def test_log_choices_name_subjects_and_sessions():
+    assert parse_log_spec("all", 2) == {"SIM01": (1, 2), "SIM02": (1, 2)}
+    assert parse_log_spec("first-s1", 2) == {"SIM01": (1,)}
+    assert parse_log_spec("none", 2) == {}
+    assert parse_log_spec("SIM02:S2, SIM01:S1,SIM02:S1", 3) == {"SIM01": (1,), "SIM02": (1, 2)}
+
+
 def test_a_controller_change_reaches_every_subject_is_recorded_and_reproduces(tmp_path, capsys):
     """--set changes the controller of the study: the protocol follows the changed episode
     length, the log carries the changed configuration (and replays with it), controller.toml
@@ -239,6 +260,31 @@ def test_subjects_as_tasks_give_the_same_bytes_for_any_number_of_workers(tmp_pat
     tops = {p.split(os.sep)[0] for p in folders["1"]}
     assert tops == {"SIM01", "SIM02", "SIM03", "study.toml", "controller.toml"}
     assert "SIM01/sessions/S2.mcap" in folders["1"] and "SIM02/sessions/S1.mcap" not in folders["1"]
+
+
+def test_a_log_list_keeps_exactly_those_logs_and_study_toml_records_it(tmp_path, capsys):
+    """--logs SIM02:S2: only that log is kept (listed in SIM02's protocol.json, the others
+    null), study.toml records the list, and the other files are those of --logs none."""
+    folders = {}
+    for logs in ("SIM02:S2", "none"):
+        out = tmp_path / logs.replace(":", "_")
+        argv = ["simulate", "--subjects", "2", "--seed", "11", "--logs", logs, "--out", str(out)]
+        assert main(argv + FAST) == 0
+        folders[logs] = digests(out)
+    capsys.readouterr()
+    kept = tmp_path / "SIM02_S2"
+    assert [p for p in folders["SIM02:S2"] if p.endswith(".mcap")] == [
+        os.path.join("SIM02", "sessions", "S2.mcap")
+    ]
+    assert tomllib.loads((kept / "study.toml").read_text())["logs"] == "SIM02:S2"
+    sessions = json.loads((kept / "SIM02" / "protocol.json").read_text())["sessions"]
+    assert (sessions["S1"]["log"], sessions["S2"]["log"]) == (None, "sessions/S2.mcap")
+    same = {p for p in folders["none"] if not p.endswith(("protocol.json", "study.toml"))}
+    assert {p: folders["none"][p] for p in same} == {p: folders["SIM02:S2"][p] for p in same}
+    assert (
+        folders["none"]["SIM01/protocol.json".replace("/", os.sep)]
+        == folders["SIM02:S2"]["SIM01/protocol.json".replace("/", os.sep)]
+    )
 
 
 def test_a_failed_subject_is_named_the_others_are_written_and_no_study_toml(

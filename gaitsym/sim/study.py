@@ -42,7 +42,7 @@ from gaitsym.sim.protocol import (
     controller_config,
     run_session,
 )
-from gaitsym.sim.subject import SubjectParams, draw_subjects
+from gaitsym.sim.subject import SubjectParams, draw_subjects, subject_id
 from gaitsym.vocabulary import CONDITIONS
 
 SIMULATION_FILE = "simulation.toml"
@@ -50,6 +50,9 @@ SIMULATION_FILE = "simulation.toml"
 CONTROLLER_FILE = "controller.toml"
 """The controller settings of a study simulated with a changed controller (``--set``/``--config``)."""
 LOG_CHOICES = ("all", "first", "first-s1", "none")
+"""The named choices of ``StudyOptions.logs``; a list of ``SUBJECT:SESSION`` items is the other
+form (:func:`parse_log_spec`)."""
+LOG_SESSIONS = {"S1": 1, "S2": 2}
 MAX_SUBJECTS = 999
 """The largest simulated study (subject ids SIM01 ... SIM999; a subject's draw depends only on
 the seed and its index, so a larger study begins with the subjects of a smaller one)."""
@@ -66,7 +69,9 @@ class StudyOptions:
     (10 = the controller's evaluation window of an episode)."""
     logs: str = "all"
     """Which session logs to keep: "all", "first" (the first subject's), "first-s1" (the first
-    subject's session 1 only) or "none". The trials are written either way."""
+    subject's session 1 only), "none", or a comma-separated list of ``SUBJECT:SESSION`` items
+    such as ``"SIM03:S2"`` or ``"SIM01:S1,SIM03:S2"`` (:func:`parse_log_spec`). Every log is
+    simulated and the trials are written either way; the others are not kept."""
     controller: ControllerConfig | None = None
     """The controller every subject walks with (default: the defaults). Its impaired side, mode
     and HIL seed are replaced per subject (``gaitsym.sim.protocol.PROTOCOL_KEYS``)."""
@@ -86,10 +91,42 @@ class StudyOptions:
                 f"(an episode has {per_episode} gait cycles)",
                 option="trial_cycles",
             )
-        if self.logs not in LOG_CHOICES:
+        parse_log_spec(self.logs, self.subjects)
+
+
+def parse_log_spec(logs: str, subjects: int) -> dict[str, tuple[int, ...]]:
+    """The session logs ``logs`` keeps in a study of ``subjects`` subjects: subject id -> the
+    sessions kept (subjects with none are absent). ``logs`` is one of ``LOG_CHOICES`` or a
+    comma-separated list of ``SUBJECT:SESSION`` items (``SIM03:S2``); an unknown form, subject
+    or session is an InputError."""
+    ids = [subject_id(i) for i in range(subjects)]
+    named: dict[str, dict[str, tuple[int, ...]]] = {
+        "all": {sid: (1, 2) for sid in ids},
+        "first": {ids[0]: (1, 2)},
+        "first-s1": {ids[0]: (1,)},
+        "none": {},
+    }
+    if not isinstance(logs, str):
+        raise InputError(f"logs = {logs!r}: expected a string", option="logs")
+    if logs in named:
+        return named[logs]
+    kept: dict[str, set[int]] = {}
+    for item in logs.split(","):
+        sid, colon, session = item.strip().partition(":")
+        if not colon or session not in LOG_SESSIONS:
             raise InputError(
-                f"logs = {self.logs!r}: expected one of {', '.join(LOG_CHOICES)}", option="logs"
+                f"logs = {logs!r}: expected one of {', '.join(LOG_CHOICES)} or a comma-separated "
+                "list of SUBJECT:SESSION items such as SIM03:S2 (sessions S1, S2)",
+                option="logs",
             )
+        if sid not in ids:
+            raise InputError(
+                f"logs = {logs!r}: subject {sid!r} is not in a study of {subjects} subject(s) "
+                f"({ids[0]} to {ids[-1]})",
+                option="logs",
+            )
+        kept.setdefault(sid, set()).add(LOG_SESSIONS[session])
+    return {sid: tuple(sorted(kept[sid])) for sid in ids if sid in kept}
 
 
 def check_output_folder(out: Path, force: bool) -> None:
@@ -400,15 +437,8 @@ def simulate_study(
             option="out",
         ) from None
     subjects = draw_subjects(options.subjects, options.seed)
-    tasks = []
-    for i, subject in enumerate(subjects):
-        keep = {
-            "all": (1, 2),
-            "first": (1, 2) if i == 0 else (),
-            "first-s1": (1,) if i == 0 else (),
-            "none": (),
-        }[options.logs]
-        tasks.append((subject, options, keep))
+    kept = parse_log_spec(options.logs, options.subjects)
+    tasks = [(subject, options, kept.get(subject.subject_id, ())) for subject in subjects]
 
     def install(outcome) -> None:
         if outcome.value is not None:

@@ -112,6 +112,11 @@ def _trunc(rng: np.random.Generator, mean: float, sd: float, lo: float, hi: floa
     return float(min(max(rng.normal(mean, sd), lo), hi))
 
 
+def subject_id(index: int) -> str:
+    """The id of simulated subject ``index`` (0-based): SIM01, SIM02, ..."""
+    return f"SIM{index + 1:02d}"
+
+
 def draw_subject(index: int, seed: int) -> SubjectParams:
     """Subject ``index`` (0-based) of the study seeded ``seed``."""
     if index < 0 or seed < 0:
@@ -128,7 +133,7 @@ def draw_subject(index: int, seed: int) -> SubjectParams:
     # length; the swing knee is flexed, which shortens it to ~0.45 (docs/simulation.md).
     inertia = 0.161 * mass * (0.45 * leg) ** 2
     return SubjectParams(
-        subject_id=f"SIM{index + 1:02d}",
+        subject_id=subject_id(index),
         index=index,
         seed=seed,
         height_m=round(height, 3),
