@@ -135,7 +135,7 @@ def test_cohort_session_figures(tmp_path, capsys):
     assert code == 0, err
     assert (out_dir / "hip_angles.png").stat().st_size > 0
     if not list(COHORT.glob("*/sessions/S2.mcap")):
-        # data/cohort ships no session-2 log (data/README.md): the session figures are skipped
+        # a cohort without a session-2 log (data/cohort ships SIM03's): the figures are skipped
         assert "no session-2 log in the study; session figures skipped" in err
         return
     for name in (

@@ -395,18 +395,25 @@ def test_inverse_dynamics_tool_runs_on_the_export(tmp_path, monkeypatch):
 
 
 # ------------------------------------------------------------------ the exoskeleton's torque
-COHORT = REPO / "data" / "cohort" / "SIM01"
+COHORT = REPO / "data" / "cohort" / "SIM03"
+"""The subject whose session-2 log data/cohort ships (data/README.md)."""
 
 
-def _s1_trial():
-    """The shipped S1 log and its first NORMAL trial, with the log time of frame 0."""
+S2_LOG = COHORT / "sessions" / "S2.mcap"
+
+
+def _s2_trial():
+    """The first ASSISTED_OPTIMAL trial of the shipped S2 log, with the log time of frame 0."""
     from gaitsym.biomech.subject import load_subject
 
     entry = next(
-        t for t in json.loads((COHORT / "protocol.json").read_text())["trials"] if t["session"] == 1
+        t
+        for t in json.loads((COHORT / "protocol.json").read_text())["trials"]
+        if t["condition"] == "ASSISTED_OPTIMAL"
     )
     trial = read_c3d(COHORT / entry["file"])
-    return trial, analyse_trial(trial, subject=load_subject(SIM_SUBJECT)), int(entry["start_ns"])
+    subject = load_subject(COHORT / "subject.toml")
+    return trial, analyse_trial(trial, subject=subject), int(entry["start_ns"])
 
 
 def test_exo_torque_is_the_spring_torque_of_the_logged_deflection(tmp_path):
@@ -418,13 +425,13 @@ def test_exo_torque_is_the_spring_torque_of_the_logged_deflection(tmp_path):
     from gaitsym.control.sea import SpringCurve
     from gaitsym.logs import TOPIC_CONTROLLER_TICK, TOPIC_SESSION_INFO, read_log
 
-    trial, result, start_ns = _s1_trial()
-    log = COHORT / "sessions" / "S1.mcap"
+    trial, result, start_ns = _s2_trial()
+    log = S2_LOG
     exported = export_opensim(result, tmp_path, trial=trial, exo_log=log, exo_log_start_ns=start_ns)
     assert exported.exo_side == "left"
     data = read_log(log, [TOPIC_CONTROLLER_TICK, TOPIC_SESSION_INFO])
     ticks = data.topics[TOPIC_CONTROLLER_TICK].to_pandas()
-    cfg = from_toml(data.session_info["controller_config_toml"], "S1")
+    cfg = from_toml(data.session_info["controller_config_toml"], "S2")
     assert data.session_info["impaired_side"] == "left"
     spring = SpringCurve(cfg.sea.spring_alpha_rad, cfg.sea.spring_torque_nm)
     t = (ticks.stamp_ns.to_numpy() - start_ns) / 1e9
@@ -433,7 +440,7 @@ def test_exo_torque_is_the_spring_torque_of_the_logged_deflection(tmp_path):
     names, exo = _table(tmp_path / "exo_torque.mot")
     np.testing.assert_allclose(exo[:, 0], t[inside], atol=1e-9)
     np.testing.assert_allclose(exo[:, names.index("hip_flexion_l_exo_nm")], want, atol=1e-9)
-    assert np.abs(want).max() > 0.3  # zero-impedance S1: the torque loop's residual, real data
+    assert np.abs(want).max() > 5.0  # ASSISTED_OPTIMAL: the assistance at the optimum (12 N m)
     np.testing.assert_allclose(_group(names, exo, "exo_l_femur_torque_", "")[:, 2], want, atol=1e-9)
     np.testing.assert_allclose(
         _group(names, exo, "exo_l_pelvis_torque_", "")[:, 2], -np.array(want), atol=1e-9
@@ -450,14 +457,19 @@ def test_exo_torque_is_the_spring_torque_of_the_logged_deflection(tmp_path):
 
 
 def test_exo_export_refuses_a_log_that_misses_the_trial(tmp_path, capsys):
-    trial, result, start_ns = _s1_trial()
-    log = COHORT / "sessions" / "S1.mcap"
+    trial, result, start_ns = _s2_trial()
+    log = S2_LOG
     with pytest.raises(InputError, match="cover"):
         export_opensim(result, tmp_path, trial=trial, exo_log=log, exo_log_start_ns=0)
     assert not list(tmp_path.iterdir())  # nothing written
     with pytest.raises(ConfigError, match="exo_log_start_ns"):
         export_opensim(result, tmp_path, trial=trial, exo_log=log)
-    base = ["trial", str(COHORT / "trials/NORMAL/SIM01_NORMAL_01.c3d"), "--exo-log", str(log)]
+    base = [
+        "trial",
+        str(COHORT / "trials/ASSISTED_OPTIMAL/SIM03_ASSISTED_OPTIMAL_01.c3d"),
+        "--exo-log",
+        str(log),
+    ]
     assert main(base) == 2
     assert "--exo-log needs" in capsys.readouterr().err
     out = str(tmp_path / "x")
@@ -469,19 +481,19 @@ def test_exo_export_refuses_a_log_that_misses_the_trial(tmp_path, capsys):
 @pytest.mark.slow
 @pytest.mark.needs_shared
 def test_inverse_dynamics_human_share_subtracts_the_exo_torque(tmp_path, monkeypatch):
-    """id_setup_exo.xml vs id_setup.xml on the subject01 model and IK (0.6-3.0 s inside
-    the S1 trial): the left hip flexion moment drops by exactly the exo torque (the pair acts
+    """id_setup_exo.xml vs id_setup.xml on the subject01 model and IK (0.6-2.6 s inside
+    the ASSISTED_OPTIMAL trial): the left hip flexion moment drops by exactly the exo torque (the pair acts
     about the hip flexion axis), the right side, the knees and the pelvis residuals do not
     change (the pair is internal)."""
     osim = _opensim()
-    trial, result, start_ns = _s1_trial()
+    trial, result, start_ns = _s2_trial()
     out = tmp_path / "export"
     _export_for_subject01(
         result,
         trial,
         out,
-        time_range_s=(0.6, 3.0),
-        exo_log=COHORT / "sessions" / "S1.mcap",
+        time_range_s=(0.6, 2.6),
+        exo_log=S2_LOG,
         exo_log_start_ns=start_ns,
     )
     monkeypatch.chdir(tmp_path)
@@ -497,7 +509,7 @@ def test_inverse_dynamics_human_share_subtracts_the_exo_torque(tmp_path, monkeyp
     print(
         f"human - total hip_flexion_l + exo torque: max {err:.2e} N m (|tau| <= {np.abs(tau).max():.2f})"
     )
-    assert err < 1e-3 and np.abs(tau).max() > 0.3
+    assert err < 1e-3 and np.abs(tau).max() > 5.0
     for name in names[1:]:
         if name in ("hip_flexion_l_moment", "hip_adduction_l_moment", "hip_rotation_l_moment"):
             continue  # the torque projects on the left hip's other axes after flexion

@@ -45,9 +45,9 @@ from gaitsym.errors import ConfigError
 from gaitsym.synthetic import stamps_ns, two_legs
 
 QUALITY_BITS = sum(PHASE_QUALITY_FLAGS.values())
-COHORT_S1 = (
-    Path(__file__).resolve().parents[1] / "data" / "cohort" / "SIM01" / "sessions" / "S1.mcap"
-)
+PRE_FORM_CONFIG = Path(__file__).resolve().parent / "data" / "pre_form_controller.toml"
+"""The SessionInfo configuration text of the SIM01 S1 log that data/cohort shipped until issue
+16 (recorded before oscillator.form existed), extracted from that log byte for byte."""
 
 
 def run(config, left, right, t_ns):
@@ -100,13 +100,8 @@ def test_a_written_configuration_reads_back_as_itself():
 
 
 def test_an_old_log_configuration_means_the_paper_form():
-    """The configuration in data/cohort's SIM01 S1 log was written before the key existed."""
-    if not COHORT_S1.is_file():
-        pytest.skip(f"{COHORT_S1} absent")
-    from gaitsym.logs.reader import LogReader
-
-    with LogReader(COHORT_S1) as reader:
-        text = reader.read_session_info()["controller_config_toml"]
+    """A log's configuration written before the key existed (tests/data/pre_form_controller.toml)."""
+    text = PRE_FORM_CONFIG.read_text(encoding="utf-8")
     assert "form" not in tomllib.loads(text)["oscillator"]
     cfg = from_toml(text)
     assert cfg.oscillator.form == "paper"

@@ -242,8 +242,8 @@ def test_cohort_golden_table():
 
 
 def test_cohort_controller_phase_source_needs_every_log():
-    """data/cohort ships only SIM01's session-1 log: the controller phase is refused for every
-    other trial, all listed at once."""
+    """data/cohort ships one session log (SIM03's session 2, data/README.md): the controller
+    phase is refused for every trial without its log, all listed at once."""
     cohort = _cohort()
     logged = {(p.parent.parent.name, p.stem) for p in cohort.glob("*/sessions/S*.mcap")}
     if len(logged) == 10:
