@@ -5,7 +5,7 @@ matplotlib until a name that needs them is used)::
 
     import gaitsym
 
-    result = gaitsym.replay_log("data/cohort/SIM01/sessions/S1.mcap")     # replay, verify
+    result = gaitsym.replay_log("data/cohort/SIM03/sessions/S2.mcap")     # replay, verify
     trial = gaitsym.analyse_trial("trial.c3d", subject=gaitsym.load_subject("subject.toml"))
     study = gaitsym.load_study("data/cohort")                            # a folder or a manifest
     metrics = gaitsym.compute_metrics(study)                             # per subject x condition
