@@ -2,9 +2,9 @@
 
     python examples/replay_session.py [LOG.mcap] [OUT_DIR]
 
-Without LOG.mcap the session-2 log of the first subject of data/cohort is used when it
-exists; otherwise a 150 s synthetic HIL session (gaitsym.hardware.synthetic: a waveform,
-not a person) is recorded into OUT_DIR first. Writes replay_ticks.parquet and
+Without LOG.mcap the first session-2 log in data/cohort is used (SIM03's is shipped,
+data/README.md); without one a 150 s synthetic HIL session (gaitsym.hardware.synthetic: a
+waveform, not a person) is recorded into OUT_DIR first. Writes replay_ticks.parquet and
 replay.png/.pdf into OUT_DIR (default ./replay_out).
 """
 
