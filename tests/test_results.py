@@ -18,7 +18,7 @@ from gaitsym.replay import replay_csv, replay_log
 from gaitsym.synthetic import record_synthetic_session, stamps_ns, two_legs
 
 ROOT = Path(__file__).resolve().parents[1]
-COHORT_LOG = ROOT / "data" / "cohort" / "SIM01" / "sessions" / "S1.mcap"
+COHORT_LOG = ROOT / "data" / "cohort" / "SIM03" / "sessions" / "S2.mcap"
 
 
 class _Tags(HTMLParser):
