@@ -40,7 +40,7 @@ autosummary_generate = False
 nitpick_ignore_regex = [
     (
         "py:.*",
-        r"(numpy|np|pandas|pd|scipy|matplotlib|pyarrow|ezc3d|mcap|mcap_ros2|pingouin|dask|distributed|opensim|os|typing|collections|pathlib|datetime|types|struct|io)(\..*)?",
+        r"(numpy|np|pandas|pd|scipy|matplotlib|pyarrow|ezc3d|mcap|mcap_ros2|pingouin|dask|distributed|opensim|os|typing|collections|pathlib|datetime|types|struct|io|contextlib)(\..*)?",
     ),
     (
         "py:.*",

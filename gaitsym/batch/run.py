@@ -214,8 +214,9 @@ def batch_replay(
 
     ``inputs``: files, folders searched for logs, rosbag2 folders or glob patterns.
     ``checkpoint_every`` (default 25): rewrite ``results.parquet`` after that many finished
-    items, so an interrupted run can be resumed. ``progress`` is called with the
-    :class:`gaitsym.execution.Counts` (items, done, failed, running) whenever they change.
+    items, so an interrupted run can be resumed. ``progress(done, total)`` is called with
+    the finished items (:data:`gaitsym.vocabulary.ProgressFn`, with the failed and running
+    ones for a callback that has ``item_status``) whenever they change.
     """
     return _run(
         "batch replay",
