@@ -27,6 +27,7 @@ point rate), the onset rounded up and the end rounded down to whole frames.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pandas as pd
@@ -191,9 +192,17 @@ class EventTable:
     def to_pandas(self) -> pd.DataFrame:
         return self.rows.copy()
 
+    @cached_property
+    def columns(self) -> dict[str, np.ndarray]:
+        """The rows' columns as numpy arrays (made once): the stride table and the stance
+        masks select a side's events several times per trial, and comparing and indexing
+        the DataFrame's string columns costs far more than the same on a few dozen array
+        elements. (Computed from ``rows``, which is never modified.)"""
+        return {c: self.rows[c].to_numpy() for c in self.rows.columns}
+
     def frames(self, side: str, event: str) -> np.ndarray:
-        r = self.rows
-        return r.loc[(r.side == side) & (r.event == event), "frame"].to_numpy()
+        c = self.columns
+        return c["frame"][(c["side"] == side) & (c["event"] == event)]
 
 
 def foot_over_plate(

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
 
@@ -27,7 +29,17 @@ def _design(rate_hz: float, cutoff_hz: float, order: int):
     n = order // 2
     corr = (2.0 ** (1.0 / n) - 1.0) ** 0.25
     wn = min(cutoff_hz / corr / (rate_hz / 2.0), 0.99)
-    return butter(n, wn, output="sos")
+    return _butter_sos(n, wn).copy()  # a copy: scipy's sosfilt needs a writeable array
+
+
+@lru_cache(maxsize=64)
+def _butter_sos(n: int, wn: float) -> np.ndarray:
+    """The Butterworth design, made once per (order, normalised cutoff): a study filters
+    every marker of every trial at the same few rates, and the design (scipy's pole
+    placement and pairing) costs more than filtering one marker. Read-only: it is shared."""
+    sos = butter(n, wn, output="sos")
+    sos.flags.writeable = False
+    return sos
 
 
 def check_filter(rate_hz: float, cutoff_hz: float, order: int = DEFAULT_ORDER) -> None:

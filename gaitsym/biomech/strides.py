@@ -76,15 +76,18 @@ class _Event:
 
 
 def _side_events(events: EventTable, side: str) -> dict[str, list[_Event]]:
-    r = events.rows
-    own = r[r.side == side]
+    """The side's strikes and foot offs, each in frame order (ties in row order).
+
+    Selected on the table's numpy columns (:attr:`EventTable.columns`), not the
+    DataFrame: this runs eight times per trial, and boolean indexing of the string columns
+    cost more than the rest of the stride table."""
+    c = events.columns
+    frame, source, plate = c["frame"], c["source"], c["plate"]
     out = {}
     for kind in ("strike", "off"):
-        k = own[own.event == kind].sort_values("frame", kind="stable")
-        out[kind] = [
-            _Event(int(f), str(s), int(p))
-            for f, s, p in zip(k.frame.to_numpy(), k.source.to_numpy(), k.plate.to_numpy())
-        ]
+        idx = np.flatnonzero((c["side"] == side) & (c["event"] == kind))
+        idx = idx[np.argsort(frame[idx], kind="stable")]
+        out[kind] = [_Event(int(frame[i]), str(source[i]), int(plate[i])) for i in idx]
     return out
 
 
