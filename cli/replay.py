@@ -15,18 +15,35 @@ from pathlib import Path
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "file",
-        help="a gaitsym/ROS 2 MCAP session log, or a CSV of hip angles "
-        "(time_s, hip_left_deg, hip_right_deg[, theta_deg, q_deg])",
+        help="a gaitsym session log (MCAP), a CSV of hip angles "
+        "(time_s, hip_left_deg, hip_right_deg[, theta_deg, q_deg]), or with --map any ROS 2 "
+        "MCAP file, rosbag2 folder or ROS 1 .bag",
+    )
+    parser.add_argument(
+        "--map",
+        metavar="MAP.toml",
+        help="where the controller's inputs come from in a log of standard ROS messages "
+        "(docs/your-logs.md; `gaitsym inspect --suggest-map LOG` writes a starter)",
     )
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
     parser.add_argument(
         "--out",
         metavar="REPLAYED.mcap",
-        help="write the logged streams and ticks plus the replayed ticks (MCAP logs only)",
+        help="write an MCAP: beside a verified replay the logged and the replayed ticks; for "
+        "an open-loop replay (CSV, mapped or sensor-only log) the inputs and the replayed ticks "
+        "in gaitsym's schema (that file replays `match`)",
     )
     parser.add_argument(
         "--table", metavar="OUT.csv|OUT.parquet", help="write one row per replayed tick"
     )
+    add_input_options(parser)
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def add_input_options(parser: argparse.ArgumentParser) -> None:
+    """The options that say how an input is replayed: the one definition shared by
+    ``gaitsym replay``, ``gaitsym batch replay`` and ``gaitsym sweep`` (read back by
+    :func:`input_options`)."""
     parser.add_argument(
         "--set",
         dest="overrides",
@@ -44,39 +61,35 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--impaired-side",
         choices=("left", "right"),
-        help="impaired side of a CSV recording (a log says it itself)",
+        help="impaired side, required for an open-loop replay when the input does not say it "
+        "(a gaitsym log says it itself; a map can)",
     )
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def input_options(args: argparse.Namespace):
+    """The :class:`gaitsym.replay.ReplayOptions` of the options of :func:`add_input_options`
+    (and ``--map`` where the verb has it)."""
+    from gaitsym.configfile import load_config
+    from gaitsym.replay import ReplayOptions
+
+    return ReplayOptions(
+        config=load_config(args.config) if args.config else None,
+        overrides=tuple(args.overrides),
+        impaired_side=args.impaired_side,
+        map_path=getattr(args, "map", None),
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    from gaitsym.configfile import load_config
-    from gaitsym.errors import InputError
-    from gaitsym.replay import replay_csv, replay_log
-
-    path = Path(args.file)
-    if not path.is_file():
-        raise InputError(f"{path}: no such file; give an MCAP session log or a CSV of hip angles")
-    overrides = list(args.overrides)
-    config = load_config(args.config) if args.config else None
-    is_csv = path.suffix.lower() == ".csv"
-    if args.impaired_side:  # a shorthand: an explicit --set impaired_side=... still wins
-        overrides.insert(0, f"impaired_side={args.impaired_side}")
-    if args.out and is_csv:
-        raise InputError(
-            "--out needs an MCAP log as input (a CSV has no logged ticks to put beside)"
-        )
-
     from gaitsym.cli._progress import Progress
+    from gaitsym.replay import replay_file
 
+    options = input_options(args)
     progress = Progress("replaying", enabled=not args.quiet)
     try:
-        if is_csv:
-            result = replay_csv(path, config, overrides, table_path=args.table)
-        else:
-            result = replay_log(
-                path, config, overrides, table_path=args.table, out_path=args.out, progress=progress
-            )
+        result = replay_file(
+            Path(args.file), options, table_path=args.table, out_path=args.out, progress=progress
+        )
     finally:
         progress.close()
 
@@ -91,6 +104,29 @@ def run(args: argparse.Namespace) -> int:
 
 def _fmt(x: float, digits: int = 4) -> str:
     return "nan" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}g}"
+
+
+def _describe_input(entry: dict) -> str:
+    """One mapped input in one line."""
+    name = entry.get("section", "")
+    where = f"{entry['topic']}.{entry['field']}" + (
+        f"[{entry['joint']}]" if entry.get("joint") else ""
+    )
+    if entry["kind"] == "orientation":
+        rel = f" relative to {entry['relative_to']}" if entry.get("relative_to") else ""
+        axis = entry.get("axis") or []
+        how = f"twist about [{', '.join(f'{x:.3f}' for x in axis)}] ({entry['axis_source']}){rel}"
+    else:
+        how = f"{entry['units']}"
+    extra = ""
+    if entry.get("skipped_samples"):
+        extra += f", {entry['skipped_samples']} skipped"
+    if entry.get("late_samples"):
+        extra += f", {entry['late_samples']} late"
+    return (
+        f"{name:13s} {where} ({entry['type']}): {how}; {entry['used_samples']} samples, "
+        f"time from {entry['stamp']}{extra}"
+    )
 
 
 def render_phase_quality(result) -> str:
@@ -121,7 +157,18 @@ def render_summary(result) -> str:
             f"session    {who}  (impaired side {info.get('impaired_side') or '?'}, "
             f"recorded by gaitsym {info.get('software_version') or '?'} in mode {info.get('mode') or '?'})"
         )
-    lines.append(f"source     {result.source}")
+    lines.append(
+        f"source     {result.source}" + (f"  (map {result.map_path})" if result.map_path else "")
+    )
+    lines.append(
+        f"replay     {'verified' if result.verdict != 'open-loop' else 'open loop'}: {result.replay_reason}"
+    )
+    lines.append(
+        f"mode       {result.mode} ({result.mode_reason}); impaired side "
+        f"{result.config.impaired_side} ({result.side_reason or 'the configuration'})"
+    )
+    for entry in result.inputs:
+        lines.append(f"input      {_describe_input(entry)}")
     rate = result.ticks / result.duration_s if result.duration_s > 0 else float("nan")
     lines.append(
         f"duration   {result.duration_s:.2f} s, {result.ticks} ticks ({rate:.1f} Hz)"

@@ -20,6 +20,7 @@ PARTS = {
     "biomech": "Biomechanics: C3D to hip moments (gaitsym.biomech)",
     "analysis": "Analysis: metrics, statistics, studies, figures (gaitsym.analysis)",
     "sim": "The simulated subject and study (gaitsym.sim)",
+    "batch": "Batch replays and sweeps (gaitsym.batch)",
     "export": "Bridges to other tools (gaitsym.export)",
 }
 

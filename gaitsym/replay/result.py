@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from gaitsym.control.controller import (
+    FLAG_GAIT_CYCLE,
     FLAG_HIL_CONVERGED,
     MODES,
     PHASE_QUALITY_FLAGS,
@@ -56,12 +57,27 @@ class ReplayResult:
     torque_loop: bool
     config: ControllerConfig
     notes: tuple[str, ...] = ()
+    mode_reason: str = ""
+    replay_reason: str = ""
+    source_kind: str = "mcap"
+    inputs: tuple[dict[str, Any], ...] = ()
+    map_path: str | None = None
+    side_reason: str = ""
+    asymmetry: dict[str, Any] = field(default_factory=dict)
+    """:meth:`AsymmetryErrors.summary`: the mean |symmetry error| over the replayed gait cycles."""
+
     phase_quality: dict[str, int] = field(default_factory=dict)
     """Replayed ticks per phase-quality bit (``PHASE_QUALITY_FLAGS`` names; the robust
     oscillator form sets them, the paper form never does)."""
     hip_correlation: float = math.nan
     """Correlation of the two hip-angle channels over the replayed samples (walking: about
     -0.9; positive means one channel is probably sign-inverted)."""
+
+    @property
+    def mode(self) -> str:
+        """The controller mode the replay started in (a verified replay follows the logged
+        mode changes)."""
+        return self.config.mode
 
     def to_dict(self) -> dict[str, Any]:
         dmg = None
@@ -119,6 +135,17 @@ class ReplayResult:
                 if k in info
             },
             "notes": list(self.notes),
+            "mode": self.mode,
+            "mode_reason": self.mode_reason,
+            "replay_reason": self.replay_reason,
+            "source_kind": self.source_kind,
+            "map": self.map_path,
+            "inputs": list(self.inputs),
+            "impaired_side": self.config.impaired_side,
+            "impaired_side_reason": self.side_reason or "the configuration",
+            "asymmetry": {
+                k: v if isinstance(v, int) else json_number(v) for k, v in self.asymmetry.items()
+            },
         }
 
 
@@ -143,6 +170,40 @@ class Milestones:
             done = np.flatnonzero(replayed["flags"] & FLAG_HIL_CONVERGED)
             if len(done):
                 self.hil_stop_ns = int(t[done[0]])
+
+
+ASYMMETRY_FIELDS = ("e_theta_fle_deg", "e_varphi_fle", "e_theta_ex_deg", "e_varphi_ex")
+"""The controller's symmetry errors (eqs. 17-18), healthy minus impaired side."""
+
+
+class AsymmetryErrors:
+    """The mean absolute symmetry errors (eqs. 17-18) of a replay, one value per gait cycle.
+
+    The controller updates its errors once per gait cycle (the tick flagged
+    ``FLAG_GAIT_CYCLE``); cycles whose errors are not defined yet (fewer than N_s strides of
+    both legs, NaN) are left out.
+    """
+
+    def __init__(self) -> None:
+        self.sums = dict.fromkeys(ASYMMETRY_FIELDS, 0.0)
+        self.cycles = 0
+
+    def update(self, replayed: dict[str, np.ndarray]) -> None:
+        at = (replayed["flags"] & FLAG_GAIT_CYCLE) != 0
+        if not at.any():
+            return
+        values = {k: replayed[k][at] for k in ASYMMETRY_FIELDS}
+        valid = np.logical_and.reduce([np.isfinite(v) for v in values.values()])
+        self.cycles += int(valid.sum())
+        for k, v in values.items():
+            self.sums[k] += float(np.abs(v[valid]).sum())
+
+    def summary(self) -> dict[str, Any]:
+        """``gait_cycles`` (cycles averaged) and ``mean_abs_<field>`` (NaN without a cycle)."""
+        out: dict[str, Any] = {"gait_cycles": self.cycles}
+        for k in ASYMMETRY_FIELDS:
+            out[f"mean_abs_{k}"] = self.sums[k] / self.cycles if self.cycles else float("nan")
+        return out
 
 
 class PhaseQuality:
