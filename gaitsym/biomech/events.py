@@ -127,9 +127,9 @@ def progression_axis(model: LowerBodyModel) -> np.ndarray:
     return x / n
 
 
-def _heel_toe(model: LowerBodyModel, side: str) -> tuple[np.ndarray, np.ndarray]:
-    """Heel (or AJC) and toe relative to the sacrum along the direction of progression."""
-    axis = progression_axis(model)
+def _heel_toe(model: LowerBodyModel, side: str, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Heel (or AJC) and toe relative to the sacrum along the direction of progression
+    ``axis``."""
     s = model.side(side)
     heel = s.heel if s.heel is not None else s.ajc
     h = (heel - model.sacrum) @ axis
@@ -141,16 +141,29 @@ def _heel_toe(model: LowerBodyModel, side: str) -> tuple[np.ndarray, np.ndarray]
     return h, t
 
 
+_Feet = dict[str, tuple[np.ndarray, np.ndarray]]
+
+
+def _feet(model: LowerBodyModel) -> _Feet:
+    """Per side, :func:`_heel_toe` (the progression axis, a median over every frame, found
+    once per trial)."""
+    axis = progression_axis(model)
+    return {side: _heel_toe(model, side, axis) for side in SIDES}
+
+
+def _excursion(feet: _Feet) -> dict[str, float]:
+    return {
+        side: float(
+            min(np.diff(np.nanpercentile(h, [1, 99]))[0], np.diff(np.nanpercentile(t, [1, 99]))[0])
+        )
+        for side, (h, t) in feet.items()
+    }
+
+
 def foot_excursion_m(model: LowerBodyModel) -> dict[str, float]:
     """Per side, the smaller of the heel's and the toe's excursion (m, 1st-99th percentile
     range) along the direction of progression relative to the sacrum."""
-    out = {}
-    for side in SIDES:
-        h, t = _heel_toe(model, side)
-        out[side] = float(
-            min(np.diff(np.nanpercentile(h, [1, 99]))[0], np.diff(np.nanpercentile(t, [1, 99]))[0])
-        )
-    return out
+    return _excursion(_feet(model))
 
 
 def kinematic_events(
@@ -158,11 +171,21 @@ def kinematic_events(
 ) -> dict[str, dict[str, np.ndarray]]:
     """Zeni et al. (2008) strikes and foot offs per side (frame indices); none for a side
     whose foot excursion is below ``min_excursion_m`` (not walking)."""
+    feet = _feet(model)
+    return _kinematic_events(model, feet, _excursion(feet), min_step_s, min_excursion_m)
+
+
+def _kinematic_events(
+    model: LowerBodyModel,
+    feet: _Feet,
+    excursion: dict[str, float],
+    min_step_s: float,
+    min_excursion_m: float,
+) -> dict[str, dict[str, np.ndarray]]:
     dist = max(1, int(round(min_step_s * model.rate_hz)))
-    excursion = foot_excursion_m(model)
     out: dict[str, dict[str, np.ndarray]] = {}
     for side in SIDES:
-        h, t = _heel_toe(model, side)
+        h, t = feet[side]
         if not excursion[side] >= min_excursion_m:
             out[side] = {"strike": np.zeros(0, dtype=int), "off": np.zeros(0, dtype=int)}
             continue
@@ -238,8 +261,9 @@ def detect_events(
 ) -> EventTable:
     """Strikes and foot offs per side: plate events where a foot is on a plate, Zeni
     kinematic events elsewhere (see the module docstring)."""
-    kin = kinematic_events(model)
-    excursion = foot_excursion_m(model)
+    feet = _feet(model)
+    excursion = _excursion(feet)
+    kin = _kinematic_events(model, feet, excursion, 0.4, MIN_EXCURSION_M)
     contacts: list[Contact] = []
     if use_plates and trial.plates and trial.analog_rate_hz > 0:
         ratio = int(round(trial.analog_rate_hz / trial.point_rate_hz))
@@ -280,7 +304,7 @@ def detect_events(
             ]
             offsets[(side, kind)] = int(round(float(np.median(lags)))) if lags else 0
     # pass 2: a plate event is kept only if it agrees with the calibrated kinematic event
-    rows = []
+    rows: list[tuple[str, str, int, str, int]] = []
     for side in SIDES:
         for kind in ("strike", "off"):
             off = offsets[(side, kind)]
@@ -291,10 +315,15 @@ def detect_events(
                     rows.append((side, kind, kc, "kinematic", -1))
                 else:
                     rows.append((side, kind, m[0], "force", m[1]))
-    df = pd.DataFrame(rows, columns=["side", "event", "frame", "source", "plate"])
-    df = df.drop_duplicates(subset=["side", "event", "frame"])
+    # one row per (side, event, frame), the first one kept; then in (frame, side, event)
+    # order, ties in row order (Python's sort is stable; on a few dozen rows it is far
+    # cheaper than the DataFrame's drop_duplicates and sort_values)
+    first: dict[tuple[str, str, int], tuple[str, str, int, str, int]] = {}
+    for r in rows:
+        first.setdefault((r[0], r[1], r[2]), r)
+    unique = sorted(first.values(), key=lambda r: (r[2], r[0], r[1]))
+    df = pd.DataFrame(unique, columns=["side", "event", "frame", "source", "plate"])
     df["time_s"] = df["frame"] / trial.point_rate_hz
-    df = df.sort_values(["frame", "side", "event"], kind="stable").reset_index(drop=True)
     ratio = int(round(trial.analog_rate_hz / trial.point_rate_hz)) if trial.plates else 1
     return EventTable(
         df[["side", "event", "frame", "time_s", "source", "plate"]],

@@ -98,6 +98,23 @@ def model_markers(trial: C3DTrial, marker_set: MarkerSet = PLUG_IN_GAIT) -> list
     return [(n, marker_set.label(n)) for n in names if trial.has(marker_set.label(n))]
 
 
+def _markers_m(trial: C3DTrial, names: list[str], marker_set: MarkerSet) -> dict[str, np.ndarray]:
+    """The markers ``names`` (Plug-in Gait names) in metres, (n_frames, 3) each."""
+    return {n: trial.point(marker_set.label(n)) * trial.length_to_m for n in names}
+
+
+def _lowpass_together(
+    markers: dict[str, np.ndarray], rate_hz: float, cutoff_hz: float, order: int
+) -> dict[str, np.ndarray]:
+    """:func:`lowpass` of every marker, in one call on the markers side by side: each column
+    is filtered on its own either way (the same numbers), and one call instead of one per
+    marker saves scipy's per-call overhead, which was most of the cost of 3 columns."""
+    if not markers:
+        return markers
+    both = lowpass(np.stack(list(markers.values()), axis=1), rate_hz, cutoff_hz, order)
+    return {n: np.ascontiguousarray(both[:, i]) for i, n in enumerate(markers)}
+
+
 def lower_body_model(
     trial: C3DTrial,
     subject: Subject,
@@ -124,11 +141,12 @@ def lower_body_model(
     needed = pelvis_names + [p + m for p in "LR" for m in leg]
     trial.require([lab(n) for n in needed], f"the {marker_set.name} marker set")
 
+    markers = _markers_m(trial, [n for n, _ in model_markers(trial, marker_set)], marker_set)
+    if cutoff_hz is not None:
+        markers = _lowpass_together(markers, trial.point_rate_hz, cutoff_hz, filter_order)
+
     def mk(name: str) -> np.ndarray:
-        x = trial.point(lab(name)) * trial.length_to_m
-        if cutoff_hz is not None:
-            x = lowpass(x, trial.point_rate_hz, cutoff_hz, filter_order)
-        return x
+        return markers[name]
 
     if use_sacr:
         sacrum = mk("SACR")

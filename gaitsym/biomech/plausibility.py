@@ -63,14 +63,17 @@ COP_CHECK_MIN_FZ_N = 100.0  # below it a contact's COP is noise (walking2: 0.1 m
 def marker_spikes(x: np.ndarray) -> np.ndarray:
     """Frames (n,) where a marker trajectory (n, 3) in metres jumps away and back: more
     than :data:`MAX_MARKER_DEVIATION_M` from the median of the 5 frames centred on it, or a
-    coordinate beyond :data:`MAX_COORDINATE_M`. Frames near gaps are not judged."""
+    coordinate beyond :data:`MAX_COORDINATE_M`. Frames near gaps are not judged.
+
+    Several markers at once: ``x`` (n, k, 3) gives (n, k), column ``j`` the frames of
+    marker ``j`` (each marker judged on its own; one call is cheaper than k)."""
     n = x.shape[0]
-    bad = (np.abs(x) > MAX_COORDINATE_M).any(axis=1)
+    bad = (np.abs(x) > MAX_COORDINATE_M).any(axis=-1)
     if n < 5:
         return bad
     with np.errstate(invalid="ignore"):
         med = np.median(np.lib.stride_tricks.sliding_window_view(x, 5, axis=0), axis=-1)
-        dev = np.linalg.norm(x[2:-2] - med, axis=1)
+        dev = np.linalg.norm(x[2:-2] - med, axis=-1)
     bad[2:-2] |= dev > MAX_MARKER_DEVIATION_M
     return bad
 

@@ -283,6 +283,9 @@ def stride_table(
                     excluded=excluded,
                 )
             )
+    # in (start_frame, side) order, ties in row order (a stable sort of a few dozen rows
+    # here rather than the DataFrame's sort_values: the same order, a fraction of the cost)
+    out.sort(key=lambda x: (x["start_frame"], x["side"]))
     df = pd.DataFrame(out, columns=[c for c in STRIDE_COLUMNS if c != "stride"])
     if df.empty:  # typed even when empty (a static trial), so boolean selection works
         df = df.astype(
@@ -291,6 +294,5 @@ def stride_table(
             | {c: str for c in ("side", "event_source", "excluded")}
             | {c: float for c in STRIDE_COLUMNS[4:8] + STRIDE_COLUMNS[13:20]}
         )
-    df = df.sort_values(["start_frame", "side"], kind="stable").reset_index(drop=True)
     df.insert(0, "stride", np.arange(len(df), dtype=int))
     return df

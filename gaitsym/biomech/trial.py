@@ -294,8 +294,14 @@ def _clean_markers(
     the frames with a spike in a marker of that leg or of the pelvis."""
     per_side = {s: np.zeros(trial.n_frames, dtype=bool) for s in SIDES}
     flagged: dict[str, np.ndarray] = {}
-    for name, lab in model_markers(trial, marker_set):
-        bad = pl.marker_spikes(trial.marker_m(lab))
+    markers = model_markers(trial, marker_set)
+    spikes = pl.marker_spikes(
+        np.stack([trial.marker_m(lab) for _, lab in markers], axis=1)
+        if markers
+        else np.zeros((trial.n_frames, 0, 3))
+    )
+    for j, (name, lab) in enumerate(markers):
+        bad = spikes[:, j]
         if not bad.any():
             continue
         flagged[lab] = bad
