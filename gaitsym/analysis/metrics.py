@@ -392,26 +392,45 @@ def stride_peaks(
     """
     _check_source(phase_source, control)
     st = trial.strides
-    st = st[st["usable"].astype(bool)]
+    # the stride table's columns as arrays, once: selecting a side by boolean indexing of the
+    # DataFrame, and a DataFrame per side, cost more than the rest of this function
+    usable = st["usable"].astype(bool).to_numpy()
+    sides = st["side"].to_numpy()
+    col = {c: st[c].to_numpy() for c in ("stride", "start_s")}
+    col |= {c: st[c].to_numpy(dtype=int) for c in ("start_frame", "end_frame")}
+    col |= {c: st[c].to_numpy(dtype=bool) for c in ("kinetics_usable",)}
+    col |= {
+        c: st[c].to_numpy(dtype=float)
+        for c in (
+            "peak_flexion_pct",
+            "peak_extension_pct",
+            "duration_s",
+            "peak_flexion_deg",
+            "peak_extension_deg",
+            "rom_deg",
+            "peak_flexion_moment_nm_per_kg",
+        )
+    }
     mass = body_mass_kg if body_mass_kg is not None else trial.body_mass_kg
-    rows = []
+    blocks = []
     curves = trial.curves
     for side in ("left", "right"):
-        s = st[st.side == side]
-        if s.empty:
+        sel = usable & (sides == side)
+        if not sel.any():
             continue
-        start = s["start_frame"].to_numpy(dtype=int)
-        end = s["end_frame"].to_numpy(dtype=int)
+        s = {c: v[sel] for c, v in col.items()}
+        start, end = s["start_frame"], s["end_frame"]
         n = end - start
-        jf = start + np.rint(s["peak_flexion_pct"].to_numpy() / 100.0 * n).astype(int)
-        je = start + np.rint(s["peak_extension_pct"].to_numpy() / 100.0 * n).astype(int)
+        jf = start + np.rint(s["peak_flexion_pct"] / 100.0 * n).astype(int)
+        je = start + np.rint(s["peak_extension_pct"] / 100.0 * n).astype(int)
         if phase_source == "mocap":
-            pf = s["peak_flexion_pct"].to_numpy() / 100.0
-            pe = s["peak_extension_pct"].to_numpy() / 100.0
+            pf = s["peak_flexion_pct"] / 100.0
+            pe = s["peak_extension_pct"] / 100.0
         else:
             u = _frame_phase(curves, control, side)
             pf, pe = unit_phase(u[jf]), unit_phase(u[je])
-        human = np.full(len(s), np.nan)
+        k_side = int(sel.sum())
+        human = np.full(k_side, np.nan)
         exo_col = None if control is None else control["exo_torque_nm"].to_numpy()
         if control is not None and exo_col is not None and np.isfinite(exo_col).any() and mass:
             c = curves[curves.side == side]
@@ -421,35 +440,42 @@ def stride_peaks(
                 t, control["time_s"].to_numpy()[ok], exo_col[ok], left=np.nan, right=np.nan
             )
             m_h = c["hip_flexion_moment_nm_per_kg"].to_numpy(dtype=float) - exo / mass
-            kin = s["kinetics_usable"].to_numpy(dtype=bool)
-            for k in range(len(s)):
+            kin = s["kinetics_usable"]
+            for k in range(k_side):
                 seg = m_h[start[k] : end[k] + 1]
                 if kin[k] and np.isfinite(seg).any():
                     human[k] = float(np.nanmax(seg))
-        rows.append(
-            pd.DataFrame(
-                {
-                    "trial": trial_id,
-                    "side": side,
-                    "stride": s["stride"].to_numpy(),
-                    "start_s": s["start_s"].to_numpy(),
-                    "duration_s": s["duration_s"].to_numpy(dtype=float),
-                    "peak_flexion_deg": s["peak_flexion_deg"].to_numpy(dtype=float),
-                    "peak_flexion_phase": pf.astype(float),
-                    "peak_extension_deg": s["peak_extension_deg"].to_numpy(dtype=float),
-                    "peak_extension_phase": pe.astype(float),
-                    "rom_deg": s["rom_deg"].to_numpy(dtype=float),
-                    "kinetics_usable": s["kinetics_usable"].to_numpy(dtype=bool),
-                    "peak_flexion_moment_nm_per_kg": s["peak_flexion_moment_nm_per_kg"].to_numpy(
-                        dtype=float
-                    ),
-                    "peak_flexion_moment_human_nm_per_kg": human,
-                }
-            )
+        blocks.append(
+            {
+                "trial": [trial_id] * k_side,
+                "side": [side] * k_side,
+                "stride": s["stride"],
+                "start_s": s["start_s"],
+                "duration_s": s["duration_s"],
+                "peak_flexion_deg": s["peak_flexion_deg"],
+                "peak_flexion_phase": pf.astype(float),
+                "peak_extension_deg": s["peak_extension_deg"],
+                "peak_extension_phase": pe.astype(float),
+                "rom_deg": s["rom_deg"],
+                "kinetics_usable": s["kinetics_usable"],
+                "peak_flexion_moment_nm_per_kg": s["peak_flexion_moment_nm_per_kg"],
+                "peak_flexion_moment_human_nm_per_kg": human,
+            }
         )
-    if not rows:
-        return pd.DataFrame({c: [] for c in PEAK_COLUMNS})
-    return pd.concat(rows, ignore_index=True)[list(PEAK_COLUMNS)]
+    return _frame_of_blocks(blocks, PEAK_COLUMNS)
+
+
+def _frame_of_blocks(blocks: list[dict[str, Any]], columns: tuple[str, ...]) -> pd.DataFrame:
+    """One DataFrame of the blocks (one per side) stacked, ``columns`` in order: what
+    ``pd.concat`` of a DataFrame per block gave, without making those DataFrames. A block's
+    value is a list (the text columns) or an array."""
+    if not blocks:
+        return pd.DataFrame({c: [] for c in columns})
+    data: dict[str, Any] = {}
+    for c in columns:
+        parts = [b[c] for b in blocks]
+        data[c] = sum(parts, []) if isinstance(parts[0], list) else np.concatenate(parts)
+    return pd.DataFrame(data)
 
 
 def phase_grid(points: int = PHASE_GRID_POINTS) -> np.ndarray:
@@ -475,18 +501,21 @@ def phase_curves(
     """
     _check_source(phase_source, control)
     g = phase_grid(points)
-    parts = []
+    blocks = []
     curves = trial.curves
+    curve_side = curves["side"].to_numpy()
+    flexion = curves["hip_flexion_deg"].to_numpy(dtype=float)
+    st = trial.strides
+    st_side = st["side"].to_numpy()
+    st_usable = st["usable"].astype(bool).to_numpy()
+    st_start = st["start_frame"].to_numpy(dtype=int)
+    st_end = st["end_frame"].to_numpy(dtype=int)
     for side in ("left", "right"):
-        c = curves[curves.side == side]
-        theta = c["hip_flexion_deg"].to_numpy(dtype=float)
+        theta = flexion[curve_side == side]
         cycles: list[np.ndarray] = []
         if phase_source == "mocap":
-            st = trial.strides
-            st = st[(st.side == side) & st["usable"].astype(bool)]
-            for a, b in zip(
-                st["start_frame"].to_numpy(dtype=int), st["end_frame"].to_numpy(dtype=int)
-            ):
+            sel = (st_side == side) & st_usable
+            for a, b in zip(st_start[sel], st_end[sel]):
                 x = np.arange(b - a + 1, dtype=float) / (b - a)
                 cycles.append(np.interp(g, x, theta[a : b + 1]))
         else:
@@ -507,20 +536,16 @@ def phase_curves(
                     cycles.append(np.interp(k + g, x, y[first]))
         if cycles:
             k = len(cycles)
-            parts.append(
-                pd.DataFrame(
-                    {
-                        "trial": trial_id,
-                        "side": side,
-                        "cycle": np.repeat(np.arange(k), points),
-                        "phase": np.tile(g, k),
-                        "hip_flexion_deg": np.concatenate(cycles),
-                    }
-                )
+            blocks.append(
+                {
+                    "trial": [trial_id] * (k * points),
+                    "side": [side] * (k * points),
+                    "cycle": np.repeat(np.arange(k), points),
+                    "phase": np.tile(g, k),
+                    "hip_flexion_deg": np.concatenate(cycles),
+                }
             )
-    if not parts:
-        return pd.DataFrame({c: [] for c in CURVE_COLUMNS})
-    return pd.concat(parts, ignore_index=True)[list(CURVE_COLUMNS)]
+    return _frame_of_blocks(blocks, CURVE_COLUMNS)
 
 
 # --------------------------------------------------------------------------------------------

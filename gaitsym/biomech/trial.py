@@ -548,33 +548,33 @@ def _analyse(
         implausible_kinematics=kin_bad,
         implausible_kinetics=dyn_bad if computed else None,
     )
+    # (on the columns as arrays: boolean indexing and a DataFrame per side cost more than
+    # the numbers, 90 times per study)
+    st_side, st_excluded = strides["side"].to_numpy(), strides["excluded"].to_numpy()
+    st_id = strides["stride"].to_numpy()
     for side in SIDES:
-        st = strides[(strides.side == side) & (strides.excluded != "")]
-        for reason in sorted(set(st.excluded)):
-            ids = st[st.excluded == reason].stride.tolist()
+        sel = (st_side == side) & (st_excluded != "")
+        for reason in sorted(set(st_excluded[sel])):
+            ids = st_id[sel & (st_excluded == reason)].tolist()
             warnings.append(
                 f"{side} stride(s) {', '.join(str(i) for i in ids)} excluded from the metrics "
                 f"({reason})"
             )
+    # one row per frame and side: the left side's frames, then the right side's
     frames = np.arange(n)
-    parts = []
-    for s in SIDES:
-        ang = model.side(s).hip_angles_deg
-        parts.append(
-            pd.DataFrame(
-                {
-                    "time_s": frames / trial.point_rate_hz,
-                    "frame": frames,
-                    "side": s,
-                    "hip_flexion_deg": ang[:, 0],
-                    "hip_adduction_deg": ang[:, 1],
-                    "hip_rotation_deg": ang[:, 2],
-                    "hip_flexion_moment_nm_per_kg": moments[s],
-                    "plate": plates[s],
-                }
-            )
-        )
-    curves = pd.concat(parts, ignore_index=True)[CURVE_COLUMNS]
+    angles = {s: model.side(s).hip_angles_deg for s in SIDES}
+    curves = pd.DataFrame(
+        {
+            "time_s": np.concatenate([frames / trial.point_rate_hz for _ in SIDES]),
+            "frame": np.concatenate([frames for _ in SIDES]),
+            "side": [s for s in SIDES for _ in range(n)],
+            "hip_flexion_deg": np.concatenate([angles[s][:, 0] for s in SIDES]),
+            "hip_adduction_deg": np.concatenate([angles[s][:, 1] for s in SIDES]),
+            "hip_rotation_deg": np.concatenate([angles[s][:, 2] for s in SIDES]),
+            "hip_flexion_moment_nm_per_kg": np.concatenate([moments[s] for s in SIDES]),
+            "plate": np.concatenate([plates[s] for s in SIDES]),
+        }
+    )[CURVE_COLUMNS]
     ratio = (
         int(round(trial.analog_rate_hz / trial.point_rate_hz)) if trial.analog_rate_hz > 0 else 0
     )
