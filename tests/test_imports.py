@@ -6,18 +6,26 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
+REPO = Path(__file__).resolve().parents[1]
+
 HEAVY = ("scipy.stats", "pandas", "matplotlib", "pingouin", "pyarrow")
+REPLAY_HEAVY = (*HEAVY, "scipy", "ezc3d", "dask", "distributed")
+"""A verified replay of a gaitsym log needs none of scipy (its BO is replayed from the log's
+episodes only when the log has one), the C3D reader or the execution layer's Dask."""
 
 
-def _loaded_after(code: str) -> list[str]:
-    """The HEAVY modules a fresh interpreter has loaded after running ``code``."""
+def _loaded_after(code: str, heavy: tuple[str, ...] = HEAVY) -> list[str]:
+    """The ``heavy`` modules a fresh interpreter has loaded after running ``code``."""
     probe = (
-        f"{code}\nimport sys, json\nprint(json.dumps([m for m in {HEAVY!r} if m in sys.modules]))"
+        f"{code}\nimport sys, json\nprint(json.dumps([m for m in {heavy!r} if m in sys.modules]))"
     )
-    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True, cwd=REPO
+    )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -31,6 +39,8 @@ def _loaded_after(code: str) -> list[str]:
         "AANController(ControllerConfig(mode='hil'))",
         "import gaitsym.cli.main as m; m.build_parser()",  # gaitsym --help
         "import gaitsym.analysis.study.layout",  # the simulator's study-layout names
+        "import gaitsym.cli.replay, gaitsym.replay; from gaitsym import replay_log",
+        "import gaitsym.logs; from gaitsym import read_log",
     ],
 )
 def test_light_imports_load_no_heavy_library(code):
@@ -41,3 +51,29 @@ def test_statistics_and_figures_load_pingouin_and_matplotlib_only_when_used():
     code = "import gaitsym.analysis.plots, gaitsym.analysis.stats, gaitsym.cli.stats"
     loaded = _loaded_after(code)
     assert "matplotlib" not in loaded and "pingouin" not in loaded
+
+
+@pytest.mark.slow
+def test_replay_of_the_shipped_log_loads_no_heavy_library():
+    """``gaitsym replay`` of a shipped session log, run to the end in a fresh interpreter
+    (the command, not only its imports: a module imported inside a function counts)."""
+    logs = sorted((REPO / "data" / "cohort").glob("*/sessions/*.mcap"))
+    if not logs:
+        pytest.skip("no session log in data/cohort")
+    code = (
+        "import contextlib, io, runpy, sys\n"
+        f"sys.argv = ['gaitsym', 'replay', {str(logs[0])!r}, '--quiet']\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    try:\n"
+        "        runpy.run_module('gaitsym.cli.main', run_name='__main__')\n"
+        "    except SystemExit as e:\n"
+        "        assert e.code in (0, None), e.code\n"
+    )
+    assert _loaded_after(code, REPLAY_HEAVY) == []
+
+
+def test_trial_analysis_loads_no_statistics_or_figures():
+    """Analysing C3D trials (``gaitsym trial``) needs scipy.signal, not pingouin or
+    matplotlib."""
+    code = "import gaitsym.biomech.trial, gaitsym.analysis.metrics, gaitsym.cli.trial"
+    assert _loaded_after(code, ("pingouin", "matplotlib", "seaborn", "xarray")) == []
