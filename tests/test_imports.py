@@ -14,8 +14,9 @@ REPO = Path(__file__).resolve().parents[1]
 
 HEAVY = ("scipy.stats", "pandas", "matplotlib", "pingouin", "pyarrow")
 REPLAY_HEAVY = (*HEAVY, "scipy", "ezc3d", "dask", "distributed")
-"""A verified replay of a gaitsym log needs none of scipy (its BO is replayed from the log's
-episodes only when the log has one), the C3D reader or the execution layer's Dask."""
+"""A verified replay of a gaitsym log without BO episodes (the shipped session-1 log) needs
+none of scipy, the C3D reader or the execution layer's Dask (a log with HIL episodes re-runs
+the Bayesian optimiser, which uses scipy)."""
 
 
 def _loaded_after(code: str, heavy: tuple[str, ...] = HEAVY) -> list[str]:
