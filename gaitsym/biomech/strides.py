@@ -76,15 +76,18 @@ class _Event:
 
 
 def _side_events(events: EventTable, side: str) -> dict[str, list[_Event]]:
-    r = events.rows
-    own = r[r.side == side]
+    """The side's strikes and foot offs, each in frame order (ties in row order).
+
+    Selected on the table's numpy columns (:attr:`EventTable.columns`), not the
+    DataFrame: this runs eight times per trial, and boolean indexing of the string columns
+    cost more than the rest of the stride table."""
+    c = events.columns
+    frame, source, plate = c["frame"], c["source"], c["plate"]
     out = {}
     for kind in ("strike", "off"):
-        k = own[own.event == kind].sort_values("frame", kind="stable")
-        out[kind] = [
-            _Event(int(f), str(s), int(p))
-            for f, s, p in zip(k.frame.to_numpy(), k.source.to_numpy(), k.plate.to_numpy())
-        ]
+        idx = np.flatnonzero((c["side"] == side) & (c["event"] == kind))
+        idx = idx[np.argsort(frame[idx], kind="stable")]
+        out[kind] = [_Event(int(frame[i]), str(source[i]), int(plate[i])) for i in idx]
     return out
 
 
@@ -280,6 +283,9 @@ def stride_table(
                     excluded=excluded,
                 )
             )
+    # in (start_frame, side) order, ties in row order (a stable sort of a few dozen rows
+    # here rather than the DataFrame's sort_values: the same order, a fraction of the cost)
+    out.sort(key=lambda x: (x["start_frame"], x["side"]))
     df = pd.DataFrame(out, columns=[c for c in STRIDE_COLUMNS if c != "stride"])
     if df.empty:  # typed even when empty (a static trial), so boolean selection works
         df = df.astype(
@@ -288,6 +294,5 @@ def stride_table(
             | {c: str for c in ("side", "event_source", "excluded")}
             | {c: float for c in STRIDE_COLUMNS[4:8] + STRIDE_COLUMNS[13:20]}
         )
-    df = df.sort_values(["start_frame", "side"], kind="stable").reset_index(drop=True)
     df.insert(0, "stride", np.arange(len(df), dtype=int))
     return df
