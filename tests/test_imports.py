@@ -14,7 +14,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 HEAVY = ("scipy.stats", "pandas", "matplotlib", "pingouin", "pyarrow")
 REPLAY_HEAVY = (*HEAVY, "scipy", "ezc3d", "dask", "distributed")
-"""A verified replay of a gaitsym log without BO episodes (the shipped session-1 log) needs
+"""A verified replay of a gaitsym log without BO episodes (a session-1 log) needs
 none of scipy, the C3D reader or the execution layer's Dask (a log with HIL episodes re-runs
 the Bayesian optimiser, which uses scipy)."""
 
@@ -54,23 +54,39 @@ def test_statistics_and_figures_load_pingouin_and_matplotlib_only_when_used():
     assert "matplotlib" not in loaded and "pingouin" not in loaded
 
 
-@pytest.mark.slow
-def test_replay_of_the_shipped_log_loads_no_heavy_library():
-    """``gaitsym replay`` of a shipped session log, run to the end in a fresh interpreter
-    (the command, not only its imports: a module imported inside a function counts)."""
-    logs = sorted((REPO / "data" / "cohort").glob("*/sessions/*.mcap"))
-    if not logs:
-        pytest.skip("no session log in data/cohort")
-    code = (
+def _replay_code(log) -> str:
+    """``gaitsym replay LOG`` run to the end in a fresh interpreter (the command, not only its
+    imports: a module imported inside a function counts)."""
+    return (
         "import contextlib, io, runpy, sys\n"
-        f"sys.argv = ['gaitsym', 'replay', {str(logs[0])!r}, '--quiet']\n"
+        f"sys.argv = ['gaitsym', 'replay', {str(log)!r}, '--quiet']\n"
         "with contextlib.redirect_stdout(io.StringIO()):\n"
         "    try:\n"
         "        runpy.run_module('gaitsym.cli.main', run_name='__main__')\n"
         "    except SystemExit as e:\n"
         "        assert e.code in (0, None), e.code\n"
     )
-    assert _loaded_after(code, REPLAY_HEAVY) == []
+
+
+@pytest.mark.slow
+def test_replay_of_a_log_without_bo_loads_no_heavy_library(tmp_path):
+    from gaitsym.synthetic import record_synthetic_session
+
+    log = tmp_path / "fixed.mcap"
+    record_synthetic_session(log, duration_s=20.0)
+    assert _loaded_after(_replay_code(log), REPLAY_HEAVY) == []
+
+
+@pytest.mark.slow
+def test_replay_of_the_shipped_hil_log_loads_scipy_and_nothing_else_heavy():
+    """The shipped session-2 log re-runs the Bayesian optimiser (scipy: the GP's Cholesky
+    factor, its hyper-parameter fit and the Sobol restarts of scipy.stats.qmc); still no
+    pandas, figures, statistics, C3D reader or Dask."""
+    logs = sorted((REPO / "data" / "cohort").glob("*/sessions/S2.mcap"))
+    if not logs:
+        pytest.skip("no session-2 log in data/cohort")
+    heavy = tuple(m for m in REPLAY_HEAVY if not m.startswith("scipy"))
+    assert _loaded_after(_replay_code(logs[0]), heavy) == []
 
 
 def test_trial_analysis_loads_no_statistics_or_figures():
