@@ -14,7 +14,8 @@ without the stars). A class: its constructor's parameters, i.e. the signature of
 
 **Documented** means the docstring names the parameter the way the docstrings here do: a
 reST literal that starts with the name (````name````, ````name=3````, ````name.attr````), a
-numpy-style definition line (``name : type`` or ``a, name : type`` at the start of a line) or a reST field
+numpy-style definition line (``name : type`` or ``a, name : type`` at the start of a line, or
+``name`` or ``a, name`` alone on a line with a more indented description below it) or a reST field
 (``:param name:``). A bare word does not count (``study`` in prose is not ````study````).
 For a class the docstring is the class's and its own ``__init__``'s together; a dataclass
 field is documented also by an attribute docstring (a string literal right below the field
@@ -78,6 +79,11 @@ def names_parameter(doc: str, name: str) -> bool:
         re.search(rf"``\*{{0,2}}{n}(?![A-Za-z0-9_])", doc)
         or re.search(rf"^\s*([\w*]+\s*,\s*)*\*{{0,2}}{n}\s*(,\s*[\w*]+\s*)*:(?!:)", doc, re.M)
         or re.search(rf":param\s+(\S+\s+)?\*{{0,2}}{n}:", doc)
+        or re.search(
+            rf"^([ \t]*)([\w*]+[ \t]*,[ \t]*)*\*{{0,2}}{n}([ \t]*,[ \t]*[\w*]+)*[ \t]*\n\1[ \t]+\S",
+            doc,
+            re.M,
+        )
     )
 
 
@@ -130,16 +136,25 @@ def test_the_walk_finds_the_sub_packages():
 
 
 def test_the_rule_accepts_the_documented_forms_and_rejects_prose():
-    def f(study, jobs, n_s, out, *args, **kwargs):  # pragma: no cover - never called
+    def f(study, jobs, n_s, out, where, *args, **kwargs):  # pragma: no cover - never called
         """Analyse every ``study.subjects`` in ``jobs=2`` workers.
 
         n_s : int
             strides.
-        :param out: where.
+        jobs, out
+            the workers and the folder.
+        :param where: the place.
         ``*args`` and ``kwargs`` go on.
         """
 
     assert undocumented(f) == []
+
+    def k(out):  # pragma: no cover
+        """Writes to
+        out
+        and returns."""
+
+    assert undocumented(k) == ["out"]  # a word alone on a line, nothing indented below it
 
     def g(study, jobs):  # pragma: no cover
         """The study, in jobs (``jobsite``)."""

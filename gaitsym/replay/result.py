@@ -38,8 +38,8 @@ class Optimization:
 
     ``converged``: whether the schedule stopped (else the log ended first); ``episodes`` and
     ``gait_cycles`` up to that point, and ``duration_s`` (s) from the start of the schedule;
-    ``k_theta`` (N m/deg) and ``k_phi`` (K_varphi, dimensionless): the optimum it chose (or
-    the gains running when the log ended).
+    ``k_theta`` (N m/deg) and ``k_varphi`` (K_varphi, dimensionless): the optimum it chose
+    (or the gains running when the log ended).
     """
 
     converged: bool
