@@ -74,7 +74,7 @@ def test_the_shipped_session_2_log_replays_match_with_the_recorded_optimum():
     opt = result.optimization
     assert opt is not None and opt.converged
     assert opt.gait_cycles == protocol["hil"]["cycles_s2_2_s2_3"]
-    assert (opt.k_theta, opt.k_phi) == (
+    assert (opt.k_theta, opt.k_varphi) == (
         protocol["hil"]["optimum_k_theta"],
         protocol["hil"]["optimum_k_varphi"],
     )
