@@ -10,7 +10,8 @@ and checked against mcap-ros2-support's decoder; the container is written by ``m
 
 Measures, in this one run (medians of the repeats):
 
-- end to end: ``replay_log(log, map_path=...)`` (decode + conversion + controller), as a
+- end to end: ``replay_log(log, map_path=..., keep_ticks=False)`` (decode + conversion +
+  controller, the ticks streamed as the command does), as a
   multiple of real time;
 - decode only: the mapped topics' blocks through their ChannelDecoders;
 - decode + conversion: the same plus MappedStreams (hip angles, merging), no controller;
@@ -256,11 +257,12 @@ def main() -> None:
             decode_only(log, map_path, convert=True)
             times["convert"].append(time.perf_counter() - t0)
             t0 = time.perf_counter()
-            result = replay_log(log, map_path=map_path)
+            # as `gaitsym replay LOG --map MAP` runs it: the ticks streamed, not kept in memory
+            result = replay_log(log, map_path=map_path, keep_ticks=False)
             times["replay"].append(time.perf_counter() - t0)
             assert result.verdict == "open-loop"
             t0 = time.perf_counter()
-            own = replay_log(converted)
+            own = replay_log(converted, keep_ticks=False)
             times["own"].append(time.perf_counter() - t0)
             assert own.verdict == "match" and own.ticks == result.ticks
         med = {k: statistics.median(v) for k, v in times.items()}
