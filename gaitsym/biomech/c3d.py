@@ -117,23 +117,44 @@ class C3DTrial:
     """Everything gaitsym uses from one C3D file."""
 
     path: str
+    """The file read."""
     point_rate_hz: float
+    """POINT:RATE: frames per second of the markers and model outputs."""
     analog_rate_hz: float
+    """ANALOG:RATE: samples per second of the analog channels (force plates)."""
     first_frame: int
+    """TRIAL:ACTUAL_START_FIELD (1-based): the file's first frame number."""
     point_labels: tuple[str, ...]
-    points: np.ndarray  # (n_frames, n_points, 3) raw values in the file's units, NaN gaps
+    """The POINT labels, in the order of ``points``' second axis."""
+    points: np.ndarray
+    """(n_frames, n_points, 3) raw values in the file's units, NaN in gaps."""
     point_unit: str
+    """POINT:UNITS of the markers (``mm`` or ``m``)."""
     length_to_m: float
-    point_groups: dict[str, tuple[str, ...]]  # ANGLES/FORCES/MOMENTS/POWERS/... -> labels
+    """The factor from ``point_unit`` to metres."""
+    point_groups: dict[str, tuple[str, ...]]
+    """ANGLES / FORCES / MOMENTS / POWERS / ... -> their point labels (the model outputs a file
+    carries, e.g. Plug-in Gait's)."""
     point_group_units: dict[str, str]
+    """Each point group's unit as the file states it (e.g. ``MOMENTS`` -> ``Nmm``)."""
     analog_labels: tuple[str, ...]
-    analogs: np.ndarray  # (n_analog, n_channels)
+    """The ANALOG labels, in the order of ``analogs``' second axis."""
+    analogs: np.ndarray
+    """(n_analog_samples, n_channels): the analog channels as ezc3d returns them."""
     events: tuple[GaitEvent, ...]
+    """The stored gait events (EVENT group), in time order."""
     subject: dict[str, Any]
+    """Subject parameters the file carries (PROCESSING / SUBJECTS: mass, height, leg lengths,
+    marker diameter, ...)."""
     plates: tuple[ForcePlate, ...]
-    warnings: tuple[str, ...] = ()  # damage that was worked around (plates left out, events)
-    notes: tuple[str, ...] = ()  # how something unusual was read (V-labelled plate channels)
+    """The usable force plates (FORCE_PLATFORM): :class:`ForcePlate`, at the analog rate, in
+    the global frame, SI units."""
+    warnings: tuple[str, ...] = ()
+    """Damage that was worked around (plates left out, events dropped)."""
+    notes: tuple[str, ...] = ()
+    """How something unusual was read (V-labelled plate channels, ...)."""
     _index: dict[str, int] = field(default_factory=dict, repr=False, compare=False)
+    """Internal: point label -> column of ``points`` (built by the reader)."""
 
     def point_group(self, label: str) -> str:
         """The POINT group ``label`` belongs to (``ANGLES``, ``MOMENTS``, ...), or

@@ -132,14 +132,24 @@ class Subject:
     """A subject's identity and anthropometrics (None where unknown)."""
 
     id: str | None = None
+    """The subject's identifier (e.g. ``SIM01``)."""
     body_mass_kg: float | None = None
+    """Body mass (kg): normalises the hip moments (N m/kg)."""
     height_m: float | None = None
+    """Height (m)."""
     impaired_side: str | None = None
+    """``left`` or ``right`` (the side the controller assists), None if not known."""
     marker_diameter_mm: float | None = None
+    """The marker diameter (mm) the joint-centre offsets use; None: the file's or the default."""
     inter_asis_distance_mm: float | None = None
+    """The distance between the anterior superior iliac spines (mm); None: measured from the
+    markers."""
     left: SideAnthropometry = field(default_factory=SideAnthropometry)
+    """The left side's measurements (:class:`SideAnthropometry`)."""
     right: SideAnthropometry = field(default_factory=SideAnthropometry)
+    """The right side's measurements (:class:`SideAnthropometry`)."""
     source: str = ""
+    """Where the values came from (a subject.toml, the C3D's parameters, ...)."""
 
     def side(self, side: str) -> SideAnthropometry:
         return self.left if side == "left" else self.right

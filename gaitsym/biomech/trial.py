@@ -99,19 +99,30 @@ class TrialResult:
     ``walking`` or ``static`` (no side walks: no events, strides or moments)."""
 
     path: str
+    """The C3D file analysed."""
     point_rate_hz: float
+    """The marker frame rate (Hz)."""
     n_frames: int
+    """Frames in the trial."""
     body_mass_kg: float | None
+    """The body mass (kg) the moments are normalised by (None: no moments are computed, a
+    warning says so)."""
     subject: Subject
-    curves: pd.DataFrame  # CURVE_COLUMNS, one row per frame and side
-    events: pd.DataFrame  # side, event, frame, time_s, source, plate
-    strides: pd.DataFrame  # strides.STRIDE_COLUMNS
+    """The subject's anthropometrics used (:class:`~gaitsym.biomech.subject.Subject`)."""
+    curves: pd.DataFrame
+    """One row per frame and side, columns :data:`CURVE_COLUMNS` (hip angles in deg, hip
+    moments in N m/kg, ...)."""
+    events: pd.DataFrame
+    """The gait events used: side, event, frame, time_s, source, plate."""
+    strides: pd.DataFrame
+    """One row per stride, columns :data:`~gaitsym.biomech.strides.STRIDE_COLUMNS`."""
     options: dict[str, Any] = field(default_factory=dict)
     model: str = DEFAULT_MODEL
     warnings: tuple[str, ...] = ()
     notes: tuple[str, ...] = ()
     trial_type: str = "walking"
     stored_events: pd.DataFrame = field(default_factory=pd.DataFrame)
+    """The events stored in the file (EVENT group), as a table, for comparison with ``events``."""
 
     def to_pandas(self, table: Literal["curves", "strides"] = "curves") -> pd.DataFrame:
         """The trial in long format (docs/metrics.md, "Results as tables").
