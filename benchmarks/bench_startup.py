@@ -162,11 +162,6 @@ def main() -> None:
     for c in checkouts:
         out = subprocess.run([c.python, "-c", module], cwd=c.root, env=ENV, capture_output=True)
         print(f"  {c.root}: controller from {out.stdout.decode().strip()}")
-    log_dir = tempfile.TemporaryDirectory()
-    logs = [(_session_1_log(Path(log_dir.name)), "126 s S1 log", "(target <= 0.8 s)")]
-    logs.append((MAIN_LOG, "421 s shipped S2 log", "(the README's main command)"))
-    for log, what, _ in logs:
-        print(f"  {what}: {log} ({log.stat().st_size / 1e6:.1f} MB)")
     print(f"  study {COHORT}")
     if "startup" in parts:
         numpy_r, lib_r, help_r = _rounds(
@@ -183,25 +178,36 @@ def main() -> None:
         _row("import gaitsym (over numpy, per round)", over, "(target <= 0.1 s)")
         _row("gaitsym --help", [_median(r) for r in help_r])
     if "replay" in parts:
-        for log, what, target in logs:
-            replay_args = ["replay", str(log), "--quiet"]
-            imports = {
-                c.root: "import " + ", ".join(_gaitsym_modules(c, replay_args)) for c in checkouts
-            }
-            replay_r, import_r = _rounds(
-                checkouts,
-                [
-                    lambda c, a=replay_args: gaitsym(c, *a),
-                    lambda c, i=imports: [c.python, "-c", i[c.root]],
-                ],
-                args.repeat,
-            )
-            replay_m = [_median(r) for r in replay_r]
-            import_m = [_median(r) for r in import_r]
-            share = ", ".join(f"{100 * i[0] / r[0]:.0f} %" for i, r in zip(import_m, replay_m))
-            _row(f"gaitsym replay ({what})", replay_m, target)
-            _row("  its imports (the modules it loads)", import_m, f"(share of the wall: {share})")
-    log_dir.cleanup()
+        with tempfile.TemporaryDirectory() as log_dir:
+            logs = [
+                (_session_1_log(Path(log_dir)), "126 s S1 log", "(target <= 0.8 s)"),
+                (MAIN_LOG, "421 s shipped S2 log", "(the README's main command)"),
+            ]
+            for log, what, _ in logs:
+                print(f"  {what}: {log} ({log.stat().st_size / 1e6:.1f} MB)")
+            for log, what, target in logs:
+                replay_args = ["replay", str(log), "--quiet"]
+                imports = {
+                    c.root: "import " + ", ".join(_gaitsym_modules(c, replay_args))
+                    for c in checkouts
+                }
+                replay_r, import_r = _rounds(
+                    checkouts,
+                    [
+                        lambda c, a=replay_args: gaitsym(c, *a),
+                        lambda c, i=imports: [c.python, "-c", i[c.root]],
+                    ],
+                    args.repeat,
+                )
+                replay_m = [_median(r) for r in replay_r]
+                import_m = [_median(r) for r in import_r]
+                share = ", ".join(f"{100 * i[0] / r[0]:.0f} %" for i, r in zip(import_m, replay_m))
+                _row(f"gaitsym replay ({what})", replay_m, target)
+                _row(
+                    "  its imports (the modules it loads)",
+                    import_m,
+                    f"(share of the wall: {share})",
+                )
     if "stats" in parts:
         with tempfile.TemporaryDirectory() as tmp:
             count = iter(range(10**6))

@@ -160,15 +160,15 @@ def run_tasks(
         if on_outcome is not None:
             on_outcome(outcome)
 
-    reported: list[tuple[int, int]] = []
     item_status = getattr(progress, "item_status", None)  # see ProgressFn
+    last: list[tuple[int, int] | None] = [None]  # what the callback heard last
 
     def report(running: int) -> None:  # called as tasks start and finish
         finished = state["done"] + state["failed"]
         now = (finished, running if item_status is not None else 0)
-        if progress is None or reported[-1:] == [now]:
+        if progress is None or now == last[0]:
             return
-        reported[:] = [now]
+        last[0] = now
         if item_status is not None:
             item_status(state["failed"], running)
         progress(finished, len(items))

@@ -211,17 +211,24 @@ def test_outputs_are_deterministic_and_complete(session, tmp_path):
     )
 
 
-def test_csv_from_another_system_replays_open_loop(tmp_path, capsys):
-    t_ns = stamps_ns(100.0, 60.0)
+def _two_leg_csv(path, duration_s: float, encoders: bool = False):
+    """A 100-Hz CSV of two legs, the left 0.8 x the right's waveform (half a cycle apart);
+    with ``encoders``, theta and q columns that follow the left hip."""
+    t_ns = stamps_ns(100.0, duration_s)
     left, right, _ = two_legs(t_ns * 1e-9, imp_scale=0.8)
-    csv = tmp_path / "other.csv"
-    pd.DataFrame(
-        {
-            "time_s": t_ns * 1e-9,
-            "hip_left_deg": np.degrees(left),
-            "hip_right_deg": np.degrees(right),
-        }
-    ).to_csv(csv, index=False)
+    columns = {
+        "time_s": t_ns * 1e-9,
+        "hip_left_deg": np.degrees(left),
+        "hip_right_deg": np.degrees(right),
+    }
+    if encoders:
+        columns |= {"theta_deg": np.degrees(left) + 0.5, "q_deg": np.degrees(left)}
+    pd.DataFrame(columns).to_csv(path, index=False)
+    return path
+
+
+def test_csv_from_another_system_replays_open_loop(tmp_path, capsys):
+    csv = _two_leg_csv(tmp_path / "other.csv", 60.0)
     assert main(["replay", str(csv), "--impaired-side", "right", "--json", "--quiet"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["verdict"] == "open-loop" and out["torque_loop"] is False
@@ -335,18 +342,7 @@ def test_csv_without_a_side_is_one_line_exit_2(tmp_path, capsys):
 
 
 def test_csv_out_is_a_log_that_replays_match(tmp_path, capsys):
-    t_ns = stamps_ns(100.0, 40.0)
-    left, right, _ = two_legs(t_ns * 1e-9, imp_scale=0.8)
-    csv = tmp_path / "other.csv"
-    pd.DataFrame(
-        {
-            "time_s": t_ns * 1e-9,
-            "hip_left_deg": np.degrees(left),
-            "hip_right_deg": np.degrees(right),
-            "theta_deg": np.degrees(left) + 0.5,
-            "q_deg": np.degrees(left),
-        }
-    ).to_csv(csv, index=False)
+    csv = _two_leg_csv(tmp_path / "other.csv", 40.0, encoders=True)
     out = tmp_path / "converted.mcap"
     table = tmp_path / "t.csv"
     args = ["replay", str(csv), "--impaired-side", "right", "--quiet", "--json"]
@@ -401,16 +397,7 @@ def test_the_mean_symmetry_errors_are_the_closed_form_of_a_scaled_leg(tmp_path, 
     flexion error (healthy - impaired peak, eq. 17) is 0.2 x the waveform's peak flexion and
     the extension error 0.2 x its peak extension; the phase errors are 0 up to the peaks'
     quantisation (samples every 10 ms: 0.009 of a 1.13 s cycle)."""
-    t_ns = stamps_ns(100.0, 60.0)
-    left, right, _ = two_legs(t_ns * 1e-9, imp_scale=0.8)
-    csv = tmp_path / "scaled.csv"
-    pd.DataFrame(
-        {
-            "time_s": t_ns * 1e-9,
-            "hip_left_deg": np.degrees(left),
-            "hip_right_deg": np.degrees(right),
-        }
-    ).to_csv(csv, index=False)
+    csv = _two_leg_csv(tmp_path / "scaled.csv", 60.0)
     assert main(["replay", str(csv), "--impaired-side", "left", "--json", "--quiet"]) == 0
     asym = json.loads(capsys.readouterr().out)["asymmetry"]
     waveform = np.degrees(hip_waveform_rad(np.linspace(0.0, 1.0, 200_001)))

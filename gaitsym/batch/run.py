@@ -102,6 +102,10 @@ class _Items(Sequence[ReplayItem]):
         self, specs: list[tuple[str, tuple[str, ...]]], options: ReplayOptions, upload: bool
     ):
         self.specs, self.options, self.upload = specs, options, upload
+        # an upload carries the map too (read once: the run has already checked it)
+        self.map_file = (
+            Path(options.map_path).read_bytes() if upload and options.map_path is not None else None
+        )
 
     def __len__(self) -> int:
         return len(self.specs)
@@ -114,13 +118,7 @@ class _Items(Sequence[ReplayItem]):
         if not self.upload:
             return ReplayItem(path, where, overrides, self.options)
         files, error = _read_upload(Path(path))
-        map_file = None
-        if self.options.map_path is not None and error is None:
-            try:
-                map_file = Path(self.options.map_path).read_bytes()
-            except OSError as exc:
-                error = f"{self.options.map_path}: cannot read the map file ({exc.strerror or exc})"
-        return ReplayItem(path, where, overrides, self.options, files, map_file, error)
+        return ReplayItem(path, where, overrides, self.options, files, self.map_file, error)
 
 
 def _read_upload(p: Path) -> tuple[tuple[tuple[str, bytes], ...] | None, str | None]:

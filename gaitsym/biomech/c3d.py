@@ -123,7 +123,8 @@ class C3DTrial:
     analog_rate_hz: float
     """ANALOG:RATE: samples per second of the analog channels (force plates)."""
     first_frame: int
-    """TRIAL:ACTUAL_START_FIELD (1-based): the file's first frame number."""
+    """The number (1-based) of the file's first frame (the header's; see the module
+    docstring)."""
     point_labels: tuple[str, ...]
     """The POINT labels, in the order of ``points``' second axis."""
     points: np.ndarray

@@ -21,7 +21,7 @@ from gaitsym.errors import InputError
 from gaitsym.replay.open_loop import replay_csv
 from gaitsym.replay.result import ReplayResult
 from gaitsym.replay.verified import replay_log
-from gaitsym.vocabulary import ProgressFn
+from gaitsym.vocabulary import SIDES, ProgressFn
 
 ROSBAG2_METADATA = "metadata.yaml"
 """The file that makes a folder a rosbag2 bag."""
@@ -44,7 +44,7 @@ class ReplayOptions:
     map_path: str | Path | None = None
 
     def __post_init__(self) -> None:
-        if self.impaired_side not in (None, "left", "right"):
+        if self.impaired_side is not None and self.impaired_side not in SIDES:
             raise InputError(f"impaired side {self.impaired_side!r}: expected 'left' or 'right'")
         object.__setattr__(self, "overrides", tuple(self.overrides))
 
