@@ -10,7 +10,9 @@ are checked; constants and modules are not.
 ``cls``; ``*args`` and ``**kwargs`` count too (documented as ``args``/``kwargs``, with or
 without the stars). A class: its constructor's parameters, i.e. the signature of the class
 (for a dataclass, its ``init`` fields; for an exception or any other class, its
-``__init__``'s). Methods other than the constructor are not checked.
+``__init__``'s). Methods other than the constructor are not checked, nor are
+``typing.Protocol`` classes (they describe what other classes provide and are never
+constructed).
 
 **Documented** means the docstring names the parameter the way the docstrings here do: a
 reST literal that starts with the name (````name````, ````name=3````, ````name.attr````), a
@@ -18,8 +20,8 @@ numpy-style definition line (``name : type`` or ``a, name : type`` at the start 
 ``name`` or ``a, name`` alone on a line with a more indented description below it) or a reST field
 (``:param name:``). A bare word does not count (``study`` in prose is not ````study````).
 For a class the docstring is the class's and its own ``__init__``'s together; a dataclass
-field is documented also by an attribute docstring (a string literal right below the field
-in the class body of the class or a base class).
+field or a ``NamedTuple`` field is documented also by an attribute docstring (a string
+literal right below the field in the class body of the class or a base class).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ import inspect
 import re
 import textwrap
 from collections.abc import Callable
+from typing import NamedTuple, Protocol
 
 import pytest
 
@@ -118,11 +121,15 @@ def undocumented(obj: object) -> list[str]:
         doc = "\n".join(
             filter(None, (_own_doc(obj), _own_doc(home), vars(home)["__init__"].__doc__))
         )
+        if getattr(obj, "_is_protocol", False):
+            return []  # a typing.Protocol says what others provide; it is never constructed
         if dataclasses.is_dataclass(obj):
             params = [f.name for f in dataclasses.fields(obj) if f.init]
             documented = _attribute_docs(obj)
         else:
             params = _parameters(obj)
+            if issubclass(obj, tuple) and hasattr(obj, "_fields"):  # a NamedTuple's fields
+                documented = _attribute_docs(obj)
     else:
         doc = obj.__doc__ or ""
         params = _parameters(obj)  # type: ignore[arg-type]
@@ -179,6 +186,24 @@ def test_dataclass_fields_are_documented_by_the_class_or_an_attribute_docstring(
         tag: str = dataclasses.field(default="", init=False)
 
     assert undocumented(Point) == ["z"]
+
+
+def test_namedtuple_fields_count_attribute_docstrings_and_protocols_are_not_checked():
+    class Sample(NamedTuple):
+        """One sample at ``t``."""
+
+        t: int
+        x: float
+        """Angle, rad."""
+        y: float
+
+    class Source(Protocol):
+        """Whatever can ``read``."""
+
+        def read(self) -> float: ...  # pragma: no cover
+
+    assert undocumented(Sample) == ["y"]
+    assert undocumented(Source) == []
 
 
 @pytest.mark.parametrize("package", PACKAGES)

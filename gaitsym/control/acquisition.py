@@ -34,8 +34,10 @@ def expected_improvement(
     """EI (eqs. 39-40): (mean - y_best - zeta) Phi(z) + std phi(z), z = (mean - y_best - zeta)/std.
 
     Maximisation convention (O_AAN is maximised). EI = 0 where ``std`` = 0 (the paper's rule);
-    never negative, never a division warning. ``std`` is the posterior std of the latent
-    objective. Returns a float for scalar inputs.
+    never negative, never a division warning. ``mean`` and ``std`` (>= 0, broadcast against
+    each other) are the posterior mean and the posterior std of the latent objective;
+    ``y_best`` is y+, the best observed objective (eq. 39), and ``zeta`` the
+    exploration-exploitation trade-off (>= 0), both finite. Returns a float for scalar inputs.
     """
     m = np.asarray(mean, dtype=float)
     s = np.asarray(std, dtype=float)

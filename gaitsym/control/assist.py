@@ -78,7 +78,9 @@ def torque_curve(varphi: float, varphi_start: float, rise: float, a: float) -> f
 
 
 class AssistiveTorque:
-    """Iterative learning control of the assistive torque of the impaired leg."""
+    """Iterative learning control of the assistive torque of the impaired leg.
+
+    ``config``: the :class:`AssistConfig` to run (default: the defaults)."""
 
     __slots__ = ("config", "f_mag_nm", "varphi_start", "_rise", "_a", "_limit")
 

@@ -176,7 +176,9 @@ class SymmetryErrors:
 
 
 class AsymmetryAnalyzer:
-    """Per-stride peaks of both legs and the averaged symmetry errors."""
+    """Per-stride peaks of both legs and the averaged symmetry errors.
+
+    ``config``: the :class:`AsymmetryConfig` to run (default: the defaults)."""
 
     __slots__ = ("config", "imp", "hlth", "errors")
 

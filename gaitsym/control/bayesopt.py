@@ -38,7 +38,8 @@ if TYPE_CHECKING:
 class BayesOptConfig:
     """Region A, the acquisition trade-off and the fitting/search settings.
 
-    Region A (the paper gives no numbers, section IV-A): K_theta in [0.5, 2.0] N m/deg
+    Region A (the paper gives no numbers, section IV-A) is [``k_theta_min``,
+    ``k_theta_max``] x [``k_varphi_min``, ``k_varphi_max``]: K_theta in [0.5, 2.0] N m/deg
     (F_mag's fixed point is K_theta * e_theta_fle, eq. 20: 0.5-2 N m/deg turns a 5-10 deg
     flexion deficit into 2.5-20 N m, i.e. up to the 19.8 N m limit) and K_varphi in
     [0.0, 1.5] (dimensionless gain on a phase error; the start phase is clamped to
@@ -47,12 +48,17 @@ class BayesOptConfig:
     ``zeta`` = 0.01: Lizotte's suggested trade-off for objectives of unit scale; O_AAN terms
     are 1 at one tolerance, so 0.01 asks for an improvement of 1 % of one tolerance.
 
-    Hyperparameter bounds are log-space boxes relative to the data: the length scales in
-    fractions of A's ranges (0.1-10: below 0.1 the GP would treat the five initial points,
-    spaced 0.25-0.5 apart, as unrelated; above 10 the landscape is flat over A), the
-    amplitude sigma in multiples of the y scale (0.1-10) and the noise std in multiples of
-    it too (0.001-1), the y scale being the RMS of y about the prior mean (the zero-mean
-    prior's amplitude must cover the offset too), floored at ``y_scale_floor``.
+    Hyperparameter bounds are log-space boxes relative to the data: ``length_scale_bounds``,
+    the length scales (both) in fractions of A's ranges (0.1-10: below 0.1 the GP would treat
+    the five initial points, spaced 0.25-0.5 apart, as unrelated; above 10 the landscape is
+    flat over A), ``signal_std_bounds``, the amplitude sigma in multiples of the y scale
+    (0.1-10) and ``noise_std_bounds``, the noise std in multiples of it too (0.001-1), the y
+    scale being the RMS of y about the prior mean (the zero-mean prior's amplitude must cover
+    the offset too), floored at ``y_scale_floor``.
+
+    Search: ``n_starts`` = 8 start points of the GP's hyperparameter fit; EI on a grid of
+    ``grid_points`` = 41 points per axis of A (41 x 41, steps of 2.5 % of each range), then
+    the best ``n_polish`` = 3 grid points with EI > 0 polished by L-BFGS-B (0: grid only).
 
     ``prior_mean``: "zero" is the paper's zero-mean GP on raw y; "sample_mean" subtracts the
     mean of the observed y first (a constant prior mean at the data's average).
@@ -187,7 +193,10 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 
 class BayesianOptimizer:
-    """Stateless BO step over region A: ``propose(X, y)`` refits the GP and maximises EI."""
+    """Stateless BO step over region A: ``propose(X, y)`` refits the GP and maximises EI.
+
+    ``config``: the :class:`BayesOptConfig` (region A, ``zeta``, the fitting and search
+    settings; default: the defaults)."""
 
     def __init__(self, config: BayesOptConfig = BayesOptConfig()) -> None:
         self.config = config

@@ -155,7 +155,31 @@ class ControllerConfig:
 
 
 class TickOutput(NamedTuple):
-    """Everything one control tick computes (the fields of the logged ControllerTick)."""
+    """Everything one control tick computes (the fields of the logged ControllerTick).
+
+    - ``t_ns``: the tick time (integer ns); ``tick``: the tick's 0-based index since the reset;
+    - ``phi_left``, ``phi_right``: the raw oscillator phases phi in [0, 1) (eq. 7);
+    - ``varphi_left``, ``varphi_right``: the synchronised phases varphi in [0, 1) (eq. 14);
+    - ``omega_left_rad_s``, ``omega_right_rad_s``: the oscillators' frequencies omega, rad/s;
+    - ``delta_phi_left``, ``delta_phi_right``: the phase offsets delta_phi (eq. 13), in
+      [-0.5, 0.5);
+    - ``e_theta_fle_deg``, ``e_varphi_fle``: the spatial (deg) and temporal (phase fraction)
+      symmetry errors at peak hip flexion, healthy minus impaired (eqs. 17-18);
+      ``e_theta_ex_deg``, ``e_varphi_ex``: the same at peak hip extension; recomputed at each
+      gait cycle, NaN until both legs have N_s peaks of the kind (:data:`FLAG_ERRORS_VALID`
+      marks defined flexion errors);
+    - ``f_mag_nm``: the ILC torque magnitude F_mag (eq. 20), N m; ``varphi_start``: the start
+      phase of the torque curve (eq. 23);
+    - ``tau_d_nm``: the desired assistive torque tau_d (eq. 19), N m; ``tau_m_nm``: the motor
+      torque command tau_m (eq. 26), N m output-referred; ``alpha_rad``: the spring
+      deflection alpha = theta - q (eq. 25), rad;
+    - ``k_theta`` (N m/deg), ``k_varphi``: the gains K_theta, K_varphi in effect
+      (:attr:`AANController.params`);
+    - ``gait_cycle``: gait cycles completed since the reset; ``episode``: the index of the
+      HIL episode in progress (it advances in mode ``hil`` only);
+    - ``flags``: the ``FLAG_*`` bits of the tick; ``mode``: the index of the mode in
+      :data:`MODES`.
+    """
 
     t_ns: int
     tick: int

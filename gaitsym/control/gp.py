@@ -139,6 +139,8 @@ class GaussianProcess:
     (like scikit-learn with ``optimizer=None``); ``GaussianProcess(bounds=...)`` fits them by
     maximising the log marginal likelihood within ``bounds`` from ``n_starts`` fixed start
     points (the centre of the log-space box, then the unscrambled Halton sequence).
+    ``hyperparameters``: the fixed :class:`GPHyperparameters` (ignored by ``fit`` when
+    ``bounds`` is given too); without either a ConfigError is raised.
     """
 
     def __init__(

@@ -66,8 +66,11 @@ PHASE_HOLD = "hold"
 class HilConfig:
     """Episode length, evaluation window, stopping rule and the seed of the initial order.
 
-    ``cycles_per_episode`` = 20 and ``eval_cycles`` = 10 and the 0.03 / 3-episode stopping rule
-    are the paper's (section III-C). ``max_episodes`` = 40 (800 cycles): the paper's
+    ``cycles_per_episode`` = 20 and ``eval_cycles`` = 10 and the stopping rule are the paper's
+    (section III-C): converged after ``stop_consecutive`` = 3 consecutive changes of the BO
+    proposal below ``stop_tolerance`` = 0.03 (max-norm in unit coordinates of A, see the module
+    docstring). ``seed`` = 0 seeds the permutation that orders the five initial points
+    (``numpy.random.default_rng(seed)``). ``max_episodes`` = 40 (800 cycles): the paper's
     optimisation finished in 312 +- 120 cycles (section V), i.e. 16 +- 6 episodes; 40 is more
     than the mean + 3 SD (34 episodes) and caps a session at about 15 minutes of walking.
     ``init_margin`` = 0.25 places the four outer initial points at 25 % / 75 % of each range.
@@ -197,6 +200,14 @@ class HilSchedule:
     ``step_cycle`` is the only mutating call besides ``reset``; it returns an
     :class:`EpisodeResult` on the cycle that ends an episode and None otherwise. The
     parameters to use for the next cycle are :attr:`params`.
+
+    ``config``: the :class:`HilConfig`; ``bayesopt``: the
+    :class:`~gaitsym.control.bayesopt.BayesOptConfig` of region A (the initial design, the
+    default optimiser and the posterior of the ``max_episodes`` stop); ``objective``: the
+    :class:`~gaitsym.control.objective.ObjectiveConfig` that scores each episode (all three
+    default to the defaults); ``optimizer`` (keyword only): a :class:`Proposer` to use instead
+    of the :class:`~gaitsym.control.bayesopt.BayesianOptimizer` built from ``bayesopt``; its
+    proposals must lie in region A (InputError otherwise).
     """
 
     def __init__(

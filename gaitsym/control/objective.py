@@ -170,6 +170,10 @@ def aan_objective(
 ) -> float:
     """O_AAN (eqs. 27-28): minus the gamma-weighted sum of the activated errors and F_mag.
 
-    ``e_varphi_fle`` is a phase fraction (1.5 % = 0.015). Higher is better, at most 0.
+    ``e_theta_fle_deg``: the spatial symmetry error at peak hip flexion (deg);
+    ``e_varphi_fle``: the temporal one, a phase fraction (1.5 % = 0.015); ``f_mag_nm``: the
+    assistance magnitude F_mag (N m, >= 0); ``config``: the tolerances and weights
+    (:class:`ObjectiveConfig`, default: the defaults). Higher is better, at most 0. A
+    non-finite input or a negative ``f_mag_nm`` raises InputError (:func:`objective_terms`).
     """
     return objective_terms(e_theta_fle_deg, e_varphi_fle, f_mag_nm, config).objective

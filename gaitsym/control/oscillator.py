@@ -290,6 +290,10 @@ class RobustOscillator:
     free-run, nothing learned), ``frozen`` (it was a gap because the input is frozen),
     ``low_amplitude`` (the coupling was off), ``slip`` (the guard corrected omega at this
     sample) and ``slips`` (corrections since the reset).
+
+    ``config``: the :class:`OscillatorConfig` (default: the defaults); this form uses its
+    ``robust`` settings, ``n_harmonics``, ``omega_init_rad_s``, the frequency bounds and
+    ``max_dt_s`` (not ``psi`` or ``epsilon``), whatever ``config.form`` says.
     """
 
     __slots__ = (

@@ -105,7 +105,13 @@ class SeaConfig:
 
 
 class SpringCurve:
-    """The odd, monotone, piecewise-linear torque-deflection map of the nSEA spring."""
+    """The odd, monotone, piecewise-linear torque-deflection map of the nSEA spring.
+
+    ``alpha_rad``, ``torque_nm``: the curve's points for alpha >= 0, deflections (rad) and
+    the spring torques there (N m), both of the same length >= 2, starting at 0 and
+    increasing (as :class:`SeaConfig` checks; not checked here). Below 0 the map is the odd
+    extension; beyond the last point the last segment extends linearly.
+    """
 
     __slots__ = ("alpha", "torque")
 
@@ -132,7 +138,9 @@ class SpringCurve:
 
 
 class SeaTorqueLoop:
-    """The discrete cascade PI torque loop of eq. 26."""
+    """The discrete cascade PI torque loop of eq. 26.
+
+    ``config``: the :class:`SeaConfig` (gains, limits, spring curve; default: the defaults)."""
 
     __slots__ = (
         "config",

@@ -150,7 +150,8 @@ class PhaseSync:
     """The phase offset delta_phi of one leg (eqs. 9-14).
 
     ``target_at_max`` / ``target_at_min`` are the phases this leg should have at the
-    impaired (maximum) and healthy (minimum) landmark.
+    impaired (maximum) and healthy (minimum) landmark; ``config``: the :class:`SyncConfig`
+    whose ``k_phi`` it uses (default: the defaults).
     """
 
     __slots__ = (

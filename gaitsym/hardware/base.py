@@ -44,7 +44,12 @@ _NO_SAMPLE: Sample = (NO_SEQ, 0, math.nan, math.nan)
 
 
 class ImuSample(NamedTuple):
-    """Both thigh-IMU hip angles of one IMU frame."""
+    """Both thigh-IMU hip angles of one IMU frame.
+
+    ``seq``: the IMU's sample counter (a jump is a dropped sample); ``t_ns``: the sample's
+    stamp (integer ns, the tick clock); ``left_rad``, ``right_rad``: the left and right hip
+    angles (rad).
+    """
 
     seq: int
     t_ns: int
@@ -53,7 +58,12 @@ class ImuSample(NamedTuple):
 
 
 class EncoderSample(NamedTuple):
-    """The SEA encoders: motor-side theta and output-side q."""
+    """The SEA encoders: motor-side theta and output-side q.
+
+    ``seq``: the encoders' sample counter; ``t_ns``: the sample's stamp (integer ns, the tick
+    clock); ``theta_rad``: the motor-side angle theta and ``q_rad`` the output-side angle q
+    (rad; the spring deflection is theta - q, eq. 25).
+    """
 
     seq: int
     t_ns: int
@@ -90,13 +100,22 @@ class RunSummary:
     """What one call of :func:`run` did."""
 
     ticks: int
+    """Control ticks run."""
     first_t_ns: int | None
+    """Time of the first tick (integer ns); None when no tick ran."""
     last_t_ns: int | None
+    """Time of the last tick (integer ns); None when no tick ran."""
     episodes: int
+    """HIL episodes that ended during the run."""
 
 
 def run(controller: AANController, hardware: Hardware, sink: TickSink | None = None) -> RunSummary:
     """The control loop of every mode: tick, read, step, write, record, until the end.
+
+    ``controller``: the :class:`~gaitsym.control.controller.AANController` to drive (not
+    reset: its state carries on); ``hardware``: the :class:`Hardware` mode that gives the
+    ticks, samples and commands and takes the torque; ``sink``: the :class:`TickSink` that
+    records the samples, ticks and episodes (None: nothing is recorded).
 
     A stream without a new sample this tick is passed to the controller as NaN, which
     pauses estimation (IMU) or zeroes the motor torque (encoders) and flags the tick.

@@ -21,8 +21,11 @@ if TYPE_CHECKING:
 class Playback:
     """Hardware that hands out prepared ticks, samples and commands, one tick at a time.
 
-    ``arrivals`` (optional) holds, per tick, the samples that arrived since the previous
-    tick, for recording a new log from the playback.
+    ``ticks``: the tick times (integer ns), in order; ``imu``, ``enc``: per tick, the IMU and
+    encoder sample it reads (a ``(seq, t_ns, a, b)`` tuple, or None for none); ``commands``:
+    per tick, the operator command (a controller mode) or None. ``arrivals`` (optional) holds,
+    per tick, the samples that arrived since the previous tick, for recording a new log from
+    the playback.
     """
 
     def __init__(

@@ -73,7 +73,12 @@ def episode_fields(result: EpisodeResult, stamp_ns: int, gait_cycle: int) -> dic
 
 
 class LogSink:
-    """Record the loop into an MCAP log (samples, ticks, BO episodes)."""
+    """Record the loop into an MCAP log (samples, ticks, BO episodes).
+
+    ``log``: the open :class:`~gaitsym.logs.recorder.Recorder` to write into (the sink does
+    not close it); ``batch_ticks``: ticks buffered per write (250: one second at 250 Hz).
+    Call :meth:`flush` after the loop to write the rest.
+    """
 
     def __init__(self, log: McapRecorder, batch_ticks: int = 250) -> None:
         self.log = log
@@ -149,9 +154,12 @@ def record_session(
 ) -> RunSummary:
     """Run the loop on ``hardware`` and record everything into the MCAP log ``path``.
 
-    ``session_info`` are the SessionInfo fields; the controller configuration is added
-    from the controller. The log is written atomically unless ``atomic=False`` is given
-    (a live recording should pass ``atomic=False`` so a cut session stays readable).
+    ``controller``: the :class:`~gaitsym.control.controller.AANController` to run;
+    ``session_info`` are the SessionInfo fields; the controller configuration (as TOML) and
+    its ``impaired_side`` are added from the controller unless ``session_info`` gives them.
+    ``**recorder_options`` go to :class:`~gaitsym.logs.recorder.Recorder`. The log is written
+    atomically unless ``atomic=False`` is given (a live recording should pass
+    ``atomic=False`` so a cut session stays readable).
     """
     from gaitsym.control.config import to_toml
     from gaitsym.hardware.base import run

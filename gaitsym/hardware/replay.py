@@ -30,13 +30,21 @@ class SensorStreams:
     """Decoded sensor streams, one row per sample, stamps in integer ns (sorted by stamp)."""
 
     imu_seq: np.ndarray
+    """IMU sample counters (HipAngles ``seq``)."""
     imu_t_ns: np.ndarray
+    """IMU sample stamps, integer ns."""
     hip_left_rad: np.ndarray
+    """Left hip angle per IMU sample, rad."""
     hip_right_rad: np.ndarray
+    """Right hip angle per IMU sample, rad."""
     enc_seq: np.ndarray | None = None
+    """Encoder sample counters (SeaState ``seq``); None without an encoder stream."""
     enc_t_ns: np.ndarray | None = None
+    """Encoder sample stamps, integer ns; None without an encoder stream."""
     theta_rad: np.ndarray | None = None
+    """Motor-side angle theta per encoder sample, rad; None without an encoder stream."""
     q_rad: np.ndarray | None = None
+    """Output-side angle q per encoder sample, rad; None without an encoder stream."""
 
     @property
     def has_encoders(self) -> bool:
