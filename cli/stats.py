@@ -78,7 +78,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="mocap",
         help="gait phase for TAP and SI_TOA: mocap = motion-capture gait events "
         "(heel strike = 0, default); controller = the controller's phase from the "
-        "session log, synchronised by protocol.json's start_ns",
+        "session log, synchronised by protocol.json's start_ns (a trial without them is a bad "
+        "trial)",
     )
     m.add_argument(
         "--averaging",

@@ -104,10 +104,17 @@ def test_protocol_json_problems_and_controller_needs_logs(tmp_path):
     assert "recordings/missing.c3d: trial listed in protocol.json is missing" in text
     assert "unknown condition 'WALKING'" in text
     assert "sessions/S1.mcap: session log listed in protocol.json is missing" in text
-    # B has no protocol.json: with the controller phase every B trial is a problem too
+    # no protocol.json: with the controller phase every trial is a bad trial (no session log,
+    # no start_ns), each listed with the reason; the mocap phase needs neither
     (a / S.PROTOCOL_FILE).unlink()
-    with pytest.raises(InputError, match="phase source 'controller' needs"):
-        S.discover_study(tmp_path, phase_source="controller")
+    ctl = S.discover_study(tmp_path, phase_source="controller")
+    n_trials = len(list(tmp_path.glob("*/trials/*/*.c3d")))
+    assert len(ctl.bad) == n_trials > 0
+    assert all(
+        "phase source 'controller' needs the trial's session log" in b.reason for b in ctl.bad
+    )
+    with pytest.raises(S.BadTrialsError, match="phase source 'controller' needs"):
+        S.compute_study(ctl, phase_source="controller")
     assert len(S.discover_study(tmp_path).subjects) == 2
 
 
@@ -243,26 +250,42 @@ def test_cohort_golden_table():
     )
 
 
-def test_cohort_controller_phase_source_needs_every_log():
-    """data/cohort ships one session log (SIM03's session 2, data/README.md): the controller
-    phase is refused for every trial without its log, all listed at once."""
+def test_cohort_controller_phase_source_runs_on_the_logged_trials():
+    """data/cohort ships one session log (SIM03's session 2, data/README.md): with the
+    controller phase every trial without its log is a bad trial, listed with its reason, and
+    the trials the log covers are analysed."""
     cohort = _cohort()
-    logged = {(p.parent.parent.name, p.stem) for p in cohort.glob("*/sessions/S*.mcap")}
-    if len(logged) == 10:
+    logged = {p.parent.parent.name for p in cohort.glob("*/sessions/S*.mcap")}
+    study = S.discover_study(cohort, "controller")
+    n_trials = len(list(cohort.glob("*/trials/*/*.c3d")))
+    assert all("phase source 'controller' needs" in b.reason for b in study.bad)
+    if len(list(cohort.glob("*/sessions/S*.mcap"))) == 10:  # a cohort with every log
+        assert not study.bad
         res = _cohort_result("controller")
         assert np.isfinite(res.table[list(METRICS)].to_numpy()).all()
         return
-    with pytest.raises(InputError) as err:
-        S.discover_study(cohort, "controller")
-    lines = str(err.value).splitlines()[1:]
-    assert lines and all("phase source 'controller' needs" in x for x in lines)
-    n_trials = len(list(cohort.glob("*/trials/*/*.c3d")))
-    n_with_log = (
-        sum(len(list((cohort / subj / "trials").glob("*/*.c3d"))) for subj, _ in logged)
-        if logged
-        else 0
-    )
-    assert len(lines) >= n_trials - n_with_log
+    assert {b.subject for b in study.bad} == {s.id for s in study.subjects}  # all lack a log
+    usable = sum(len(s.trials) for s in study.subjects)
+    assert usable + len(study.bad) == n_trials and usable > 0
+    assert {s.id for s in study.subjects if s.trials} <= logged
+
+
+@pytest.mark.slow
+def test_cohort_controller_phase_source_skipping_the_unlogged_trials():
+    """The spatial metrics do not depend on the gait phase: SAP and SI_ROM of the logged
+    trials under the controller phase equal the golden mocap-phase values; the temporal ones
+    are computed (finite), and HPI is undefined (NORMAL, its reference, has no log)."""
+    study = S.discover_study(_cohort(), "controller")
+    if not study.bad:
+        pytest.skip("this cohort has every log (the test above covers it)")
+    res = S.compute_study(study, phase_source="controller", skip_bad_trials=True, jobs=2)
+    assert len(res.skipped) == len(study.bad)
+    got = res.table.set_index(["subject", "condition"])
+    want = pd.read_csv(GOLDEN).set_index(["subject", "condition"]).loc[got.index]
+    for m in ("SAP_fle", "SAP_ex", "SI_ROM"):
+        np.testing.assert_allclose(got[m], want[m], atol=1e-6, err_msg=m)
+    assert np.isfinite(got[["TAP_fle", "TAP_ex", "SI_TOA"]].to_numpy()).all()
+    assert got["HPI"].isna().all() and "NORMAL" not in set(got.index.get_level_values(1))
 
 
 @pytest.mark.slow

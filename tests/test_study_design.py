@@ -150,6 +150,9 @@ def test_metrics_table_hpi_of_the_reference_and_the_gaps():
     # no subject has the paper's NORMAL: said, not a silent NaN
     with pytest.raises(InputError, match="no subject has the reference condition 'NORMAL'"):
         M.metrics_table(details)
+    # ... unless its trials were there and left out (skip_bad_trials): every HPI undefined
+    t = M.metrics_table(details, reference_skipped=True)
+    assert t["HPI"].isna().all() and len(t) == 3
 
 
 # ------------------------------------------------------------------ unbalanced folder studies

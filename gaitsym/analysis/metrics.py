@@ -632,7 +632,10 @@ def condition_metrics(
 
 
 def metrics_table(
-    details: Mapping[tuple[str, str], Mapping[str, float]], reference: str | None = None
+    details: Mapping[tuple[str, str], Mapping[str, float]],
+    reference: str | None = None,
+    *,
+    reference_skipped: bool = False,
 ) -> pd.DataFrame:
     """Per (subject, condition) details -> one row each with HPI and HPI_human added.
 
@@ -640,13 +643,15 @@ def metrics_table(
     paper's NORMAL, :data:`gaitsym.analysis.conditions.DEFAULT_CONDITIONS`); HPI_human the
     same with the human-only moments (NaN where a logged exo torque is missing). A subject
     without the reference condition has HPI NaN in every row (:func:`hpi_gaps` lists them);
-    when no subject has it, the normalisation is impossible and an InputError says so.
+    when no subject has it, the reference is probably misnamed and an InputError says so,
+    unless ``reference_skipped`` (the reference condition's trials exist but were left out,
+    e.g. ``skip_bad_trials``): then every HPI is NaN.
     """
     if reference is None:
         from gaitsym.analysis.conditions import DEFAULT_CONDITIONS
 
         reference = DEFAULT_CONDITIONS.reference
-    if details and not any(c == reference for _, c in details):
+    if details and not reference_skipped and not any(c == reference for _, c in details):
         found = ", ".join(dict.fromkeys(c for _, c in details))
         raise InputError(
             f"no subject has the reference condition {reference!r} that HPI is normalised by "

@@ -478,7 +478,9 @@ def compute_study(
     if not details:
         raise InputError(f"study {study.source}: no trial could be analysed; nothing to compute")
     reference = study.conditions.reference
-    table = _m.metrics_table(details, reference)
+    table = _m.metrics_table(
+        details, reference, reference_skipped=any(b.condition == reference for b in bad)
+    )
     table.insert(
         2,
         "impaired_side",

@@ -482,19 +482,19 @@ def _subject_spec(
     for t in trials:
         used.add(t.path)
         why = _is_c3d(t.path)
-        if why:
-            bad.append(BadTrial(sid, t.condition, str(t.path), why))
-        else:
-            good.append(t)
-        if need_logs:
+        if not why and need_logs:
             log = None
             if t.session is not None:
                 log = next((s.log for s in sessions if s.session == t.session), None)
             if t.start_ns is None or log is None:
-                problems.append(
-                    f"{t.path}: phase source 'controller' needs the trial's session log and "
-                    f"start_ns in {PROTOCOL_FILE} (phase source 'mocap' needs neither)"
+                why = (
+                    f"phase source 'controller' needs the trial's session log and start_ns in "
+                    f"{PROTOCOL_FILE} (phase source 'mocap' needs neither)"
                 )
+        if why:
+            bad.append(BadTrial(sid, t.condition, str(t.path), why))
+        else:
+            good.append(t)
     for p in sorted(folder.iterdir()):
         if p.name.startswith(".") or p in used or p == tdir:
             continue

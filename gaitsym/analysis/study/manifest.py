@@ -279,16 +279,19 @@ def study_from_manifest(
         good = []
         for t in spec.trials:
             why = _is_c3d(t.path)
+            if (
+                not why
+                and phase_source == "controller"
+                and (t.start_ns is None or not spec.sessions)
+            ):
+                why = (
+                    "phase source 'controller' needs the subject's session_log and the trial's "
+                    "start_ns (phase source 'mocap' needs neither)"
+                )
             if why:
                 bad.append(BadTrial(subj, t.condition, str(t.path), why))
             else:
                 good.append(t)
-            if phase_source == "controller" and (t.start_ns is None or not spec.sessions):
-                problems.append(
-                    f"subject {subj}, {t.rel}: phase source 'controller' needs the "
-                    "subject's session_log and the trial's start_ns (phase source 'mocap' needs "
-                    "neither)"
-                )
         subjects.append(replace(spec, trials=tuple(good)))
     notes = [
         f"subject {s.id}: body_mass_kg not given; each trial's C3D PROCESSING Bodymass is used"
