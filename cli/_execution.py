@@ -28,8 +28,9 @@ def add_execution_options(parser, what: str = "items") -> None:
         type=positive_int,
         default=None,
         metavar="N",
-        help=f"process the {what} in N local worker processes (default 1: in this process; "
-        "the results do not depend on N)",
+        help=f"process the {what} in N local worker processes (default: one per CPU this "
+        "process may use, at most one per task; 1: in this process; the results do not "
+        "depend on N)",
     )
     parser.add_argument(
         "--scheduler",
@@ -47,9 +48,19 @@ class Execution(TypedDict):
     scheduler: str | None
 
 
+def default_jobs() -> int:
+    """The CPUs this process may run on (its affinity mask, which a batch system or taskset
+    narrows; the machine's CPU count where the platform has no affinity)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
 def execution(args: argparse.Namespace) -> Execution:
     """``{"jobs": N, "scheduler": ADDRESS | None}`` from the options (an explicit --jobs wins
-    over $DASK_SCHEDULER_ADDRESS; --jobs with --scheduler is refused)."""
+    over $DASK_SCHEDULER_ADDRESS; --jobs with --scheduler is refused; neither: one local
+    worker per CPU, :func:`default_jobs`)."""
     from gaitsym.errors import InputError
 
     jobs, scheduler = args.jobs, args.scheduler
@@ -60,4 +71,6 @@ def execution(args: argparse.Namespace) -> Execution:
         )
     if jobs is None and scheduler is None:
         scheduler = os.environ.get(SCHEDULER_ENV) or None
-    return Execution(jobs=jobs or 1, scheduler=scheduler)
+    if jobs is None:
+        jobs = 1 if scheduler is not None else default_jobs()
+    return Execution(jobs=jobs, scheduler=scheduler)

@@ -146,3 +146,31 @@ def test_the_cli_says_it_in_one_line_and_refuses_jobs_with_a_scheduler(
     assert main(argv) == 2
     assert "gaitsym[dask]" in capsys.readouterr().err
     assert main(argv + ["--jobs", "1"]) == 1  # ran locally: the one input failed as a row
+
+
+def test_the_command_line_default_is_one_worker_per_usable_cpu(monkeypatch):
+    import argparse
+    import os
+
+    from gaitsym.cli._execution import execution
+
+    def args(**kw):
+        return argparse.Namespace(**{"jobs": None, "scheduler": None, **kw})
+
+    monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)
+    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    assert execution(args()) == {"jobs": usable, "scheduler": None}
+    assert execution(args(jobs=1)) == {"jobs": 1, "scheduler": None}
+    # a cluster (named, or from the environment) runs the tasks: no local pool beside it
+    assert execution(args(scheduler="tcp://h:1")) == {"jobs": 1, "scheduler": "tcp://h:1"}
+    monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", "tcp://h:2")
+    assert execution(args()) == {"jobs": 1, "scheduler": "tcp://h:2"}
+    assert execution(args(jobs=3)) == {"jobs": 3, "scheduler": None}
+    if hasattr(os, "sched_setaffinity") and usable > 1:  # the affinity mask narrows it
+        monkeypatch.delenv("DASK_SCHEDULER_ADDRESS")
+        mask = os.sched_getaffinity(0)
+        try:
+            os.sched_setaffinity(0, {min(mask)})
+            assert execution(args())["jobs"] == 1
+        finally:
+            os.sched_setaffinity(0, mask)
