@@ -73,3 +73,17 @@ def test_unknown_key_in_a_file_is_an_error(tmp_path):
         load_config(p)
     with pytest.raises(InputError, match="cannot read"):
         load_config(tmp_path / "missing.toml")
+
+
+def test_overrides_that_the_oscillator_form_does_not_read_are_named():
+    from gaitsym.control.config import inert_overrides, with_overrides
+
+    robust = ControllerConfig()  # the default form
+    assert robust.oscillator.form == "robust"
+    sets = ["oscillator.psi=10", "oscillator.robust.phase_gain=0.4", "asymmetry.n_strides=4"]
+    (line,) = inert_overrides(with_overrides(robust, sets), sets)
+    assert line.startswith("override oscillator.psi has no effect") and "'paper'" in line
+    paper = with_overrides(robust, ["oscillator.form=paper"])
+    lines = inert_overrides(with_overrides(paper, sets), sets)
+    assert len(lines) == 1 and "oscillator.robust.phase_gain" in lines[0]
+    assert inert_overrides(paper, ["oscillator.epsilon=1.5", "sea.k_f=0.9"]) == []

@@ -95,6 +95,17 @@ def test_counterfactual_parameters_diverge_and_say_so(session, capsys):
     assert "diverged at tick" in text and "counterfactual" in text
 
 
+@pytest.mark.slow
+def test_an_override_the_logged_form_does_not_read_is_a_warning_and_changes_nothing(
+    session, capsys
+):
+    # the log is of the robust form (the default); psi is the paper form's coupling gain
+    assert main(["replay", str(session), "--set", "oscillator.psi=10", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["verdict"] == "match"
+    assert any("oscillator.psi has no effect" in n and "'robust'" in n for n in doc["notes"])
+
+
 def _copy_without_ticks(src, dst, hip_channels: int) -> None:
     """Copy a log without its ControllerTick topic (so it replays open loop), publishing the
     hip angles round-robin on ``hip_channels`` channels of the same topic (as a foreign writer

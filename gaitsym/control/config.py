@@ -136,6 +136,31 @@ def parse_override(item: str) -> tuple[list[str], Any]:
     return path, value
 
 
+_FORM_KEYS = {
+    "paper": ("oscillator.psi", "oscillator.epsilon"),
+    "robust": ("oscillator.robust.",),
+}
+"""Override keys (or key prefixes) that only one oscillator form reads."""
+
+
+def inert_overrides(config: ControllerConfig, overrides: list[str]) -> list[str]:
+    """One line per override in ``overrides`` that ``config`` (the configuration they were
+    applied to) does not read, so the override changes nothing it computes: a paper-form key
+    (``oscillator.psi``, ``oscillator.epsilon``) under the robust form, or an
+    ``oscillator.robust.*`` key under the paper form (docs/parameters.md)."""
+    form = config.oscillator.form
+    lines = []
+    for item in overrides:
+        key = ".".join(parse_override(item)[0])
+        for other, keys in _FORM_KEYS.items():
+            if other != form and any(key == k or key.startswith(k) for k in keys if k):
+                lines.append(
+                    f"override {key} has no effect: the oscillator form is {form!r} and only the "
+                    f"{other!r} form reads it (docs/parameters.md)"
+                )
+    return lines
+
+
 def with_overrides(config: ControllerConfig, overrides: list[str]) -> ControllerConfig:
     """A copy of ``config`` with ``section.key=value`` overrides applied and validated."""
     data = config_to_dict(config)

@@ -67,7 +67,7 @@ def replay_mapped(
             input_map.impaired_side,
             (info or {}).get("impaired_side") or None,
         )
-        cfg, mode_reason = resolve_config(config, overrides, logged)
+        cfg, mode_reason = resolve_config(config, overrides, logged, notes)
         if logged is None and config is None:
             notes.append("the recording carries no controller configuration: the defaults ran")
         streams = MappedStreams(input_map, int(round(cfg.max_sample_age_s * 1e9)))

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from gaitsym.configfile import load_config
-from gaitsym.control.config import with_overrides
+from gaitsym.control.config import inert_overrides, with_overrides
 from gaitsym.control.controller import AANController, ControllerConfig
 from gaitsym.errors import InputError
 from gaitsym.hardware.base import run
@@ -210,9 +210,11 @@ def resolve_config(
     config: ControllerConfig | str | os.PathLike | None,
     overrides: list[str] | None,
     logged: ControllerConfig | None,
+    notes: list[str],
 ) -> tuple[ControllerConfig, str]:
     """The configuration a replay runs and where its mode comes from: ``config`` (an object,
-    or a TOML file), else the log's, else the defaults; then the overrides."""
+    or a TOML file), else the log's, else the defaults; then the overrides. An override the
+    resulting configuration does not read is a ``WARNING`` line in ``notes``."""
     if config is None:
         cfg = logged if logged is not None else ControllerConfig()
         where = "the log's configuration" if logged is not None else "the defaults"
@@ -222,6 +224,7 @@ def resolve_config(
         cfg, where = load_config(config), f"the configuration file {config}"
     if overrides:
         cfg = with_overrides(cfg, list(overrides))
+        notes.extend(f"WARNING {line}" for line in inert_overrides(cfg, list(overrides)))
         if any(o.split("=", 1)[0].strip() == "mode" for o in overrides):
             where = "an override"
     return cfg, where
@@ -408,7 +411,8 @@ def replay_csv(
             f"{p}: time_s must be present and strictly increasing (row {bad}); sort or fix the file"
         )
     overrides, side_reason = require_side(str(p), config, overrides, impaired_side)
-    cfg, mode_reason = resolve_config(config, overrides, None)
+    notes = ["a CSV of sensor streams: open-loop replay, nothing to compare"]
+    cfg, mode_reason = resolve_config(config, overrides, None, notes)
     t_ns = np.round((t - t[0]) * 1e9).astype(np.int64)
     has_enc = all(c in values for c in CSV_ENCODER_COLUMNS)
     seq = np.arange(len(t), dtype=np.int64)
@@ -452,7 +456,7 @@ def replay_csv(
         str(p),
         cfg,
         None,
-        ["a CSV of sensor streams: open-loop replay, nothing to compare"],
+        notes,
         None,
         mode_reason=mode_reason,
         replay_reason="a CSV holds sensor streams only",

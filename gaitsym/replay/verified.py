@@ -190,7 +190,7 @@ def replay_log(
     with contextlib.ExitStack() as outputs, LogReader(path) as reader:
         info = reader.read_session_info()
         logged_cfg = _config_from_session(info, notes)
-        cfg, mode_reason = resolve_config(config, overrides, logged_cfg)
+        cfg, mode_reason = resolve_config(config, overrides, logged_cfg, notes)
         counterfactual = to_toml(cfg) != to_toml(logged_cfg or ControllerConfig())
         hip_topic = _topic_by_type(reader, topics.TOPICS[topics.TOPIC_HIP_ANGLES])
         if hip_topic is None:
@@ -227,7 +227,8 @@ def replay_log(
                 )
             except InputError as exc:  # raised once the log shows it holds samples to replay
                 side_error = exc
-            cfg, mode_reason = resolve_config(config, overrides, logged_cfg)
+            # again with the side the log gives; its warnings are in notes already
+            cfg, mode_reason = resolve_config(config, overrides, logged_cfg, [])
             converted = (
                 outputs.enter_context(OpenLoopLogWriter(out_path, replay_session_info(info, cfg)))
                 if out_path
