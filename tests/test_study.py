@@ -346,10 +346,11 @@ def test_session_trace_and_landscapes_from_a_log(synthetic_hil_log, tmp_path):
     paths = plots.save_figures(
         [
             plots.FigureSpec(tmp_path / "session", plots.session_figure, (tr,)),
-            plots.FigureSpec(tmp_path / "bo", plots.landscape_figure, (scapes,)),
+            plots.FigureSpec(tmp_path / "bo", plots.landscape_figure, (scapes,), cost=3.0),
         ],
         jobs=2,
     )
+    # the costlier figure is started first; the files still come back in the given order
     assert [p.name for p in paths] == ["session.png", "session.pdf", "bo.png", "bo.pdf"]
     with pytest.raises(InputError, match="no BO landscape"):
         S.session_landscapes(sd, [999])

@@ -67,6 +67,7 @@ def write_outputs(
             plots.table1_bar_figure,
             (report.summary, report.posthoc, report.values),
             {"alpha": report.alpha, "conditions": report.conditions},
+            cost=2.0,  # rendering takes about twice the hip-angle figure's (data/cohort)
         )
     ]
     if result is not None:
@@ -106,6 +107,7 @@ def write_outputs(
                         plots.landscape_figure,
                         (scapes,),
                         {"title": f"{title}: GP objective and EI over region A"},
+                        cost=3.0,  # about three times the hip-angle figure's
                     )
                 )
     files += plots.save_figures(figures, jobs=jobs)

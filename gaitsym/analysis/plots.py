@@ -65,6 +65,12 @@ def _stars(p: float) -> str:
     return "***" if p < 0.001 else "**" if p < 0.01 else "*"
 
 
+_TITLE_Y = 1.0
+"""Axes titles sit at the top of their axes (the pad above it is matplotlib's): no axes here
+has top-side tick labels for a title to dodge, and a given ``y`` spares matplotlib's search
+for them at every draw (about a fifth of a figure's rendering time)."""
+
+
 def table1_bar_figure(
     summary: pd.DataFrame,
     posthoc: pd.DataFrame,
@@ -108,7 +114,7 @@ def table1_bar_figure(
     bar_w = 0.8 / n_cond
 
     for ax, (title, ylabel, metrics, group_labels) in zip(axes, _PANELS):
-        ax.set_title(title, fontsize=11, loc="left")
+        ax.set_title(title, fontsize=11, loc="left", y=_TITLE_Y)
         ax.set_ylabel(ylabel.replace("{reference}", conds.reference))
         ax.axhline(0.0, color="black", linewidth=0.8)
         ax.spines["top"].set_visible(False)
@@ -326,7 +332,7 @@ def hip_angle_figure(
     n_subjects = per_subject["subject"].nunique()
     for ax, cond in zip(axes, conds):
         _plain(ax)
-        ax.set_title(conds.label(cond), fontsize=11)
+        ax.set_title(conds.label(cond), fontsize=11, y=_TITLE_Y)
         if not (curves["condition"] == cond).any():
             ax.text(0.5, 0.5, "no data", ha="center", va="center", transform=ax.transAxes)
         ax.axhline(0.0, color="black", linewidth=0.6)
@@ -575,6 +581,7 @@ def landscape_figure(
                 f"HIL episode {item['episode']} ({len(item['y'])} observations): "
                 f"{'EI' if column == 'ei' else 'objective'}",
                 fontsize=9,
+                y=_TITLE_Y,
             )
         row[0].legend(loc="lower left", fontsize=7, framealpha=0.8)
     if title:
@@ -635,7 +642,7 @@ def objective_landscape_figure(
         )
         ax.set_xlabel("$K_\\theta$ (N m/deg)")
         ax.set_ylabel("$K_\\varphi$ (-)")
-        ax.set_title(label, fontsize=9)
+        ax.set_title(label, fontsize=9, y=_TITLE_Y)
     if title:
         fig.suptitle(title, fontsize=11)
     fig.subplots_adjust(left=0.08, right=0.95, bottom=0.08, top=0.9, hspace=0.4, wspace=0.4)
@@ -746,12 +753,15 @@ def replay_figure(
 @dataclass(frozen=True)
 class FigureSpec:
     """One figure to build and save: ``build(*args, **kwargs)`` returns the figure (one of this
-    module's figure functions), saved as ``path_stem``.png and .pdf."""
+    module's figure functions), saved as ``path_stem``.png and .pdf. ``cost``: its rendering
+    time relative to the others (default 1): :func:`save_figures` starts the costliest
+    first, so that no long figure starts last."""
 
     path_stem: Path
     build: Callable[..., Any]
     args: tuple[Any, ...] = ()
     kwargs: Mapping[str, Any] = field(default_factory=dict)
+    cost: float = 1.0
 
 
 def _render(spec: FigureSpec) -> list[Path]:
@@ -759,7 +769,8 @@ def _render(spec: FigureSpec) -> list[Path]:
 
 
 def save_figures(specs: Sequence[FigureSpec], jobs: int = 1) -> list[Path]:
-    """Build and save several figures, in ``jobs`` worker processes when > 1.
+    """Build and save several figures, in ``jobs`` worker processes when > 1, the costliest
+    (:attr:`FigureSpec.cost`) first.
 
     Each figure is saved as PNG and PDF; the files written are returned in the order of
     ``specs`` (the bytes do not depend on ``jobs``).
@@ -771,5 +782,11 @@ def save_figures(specs: Sequence[FigureSpec], jobs: int = 1) -> list[Path]:
         import matplotlib.backends.backend_agg
         import matplotlib.figure  # noqa: F401
 
-    outcomes = run_tasks(_render, specs, jobs=max(1, min(jobs, len(specs))), raise_errors=True)
-    return [p for o in outcomes for p in o.value or []]
+    order = sorted(range(len(specs)), key=lambda i: -specs[i].cost)  # stable: ties keep order
+    outcomes = run_tasks(
+        _render, [specs[i] for i in order], jobs=max(1, min(jobs, len(specs))), raise_errors=True
+    )
+    files: list[list[Path]] = [[] for _ in specs]
+    for i, o in zip(order, outcomes):
+        files[i] = o.value or []
+    return [p for f in files for p in f]
