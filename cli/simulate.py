@@ -68,6 +68,10 @@ def run(args: argparse.Namespace) -> int:
     controller = None
     if args.config or args.overrides:
         controller, ignored = load_study_controller(args.config, args.overrides)
+        from gaitsym.control.config import inert_overrides
+
+        for line in inert_overrides(controller, args.overrides or []):
+            print(f"gaitsym simulate: warning: {line}", file=sys.stderr)
         if ignored:
             print(
                 f"gaitsym simulate: {args.config} sets {', '.join(ignored)}; ignored (the simulator sets them "
