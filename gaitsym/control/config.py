@@ -140,7 +140,7 @@ _FORM_KEYS = {
     "paper": ("oscillator.psi", "oscillator.epsilon"),
     "robust": ("oscillator.robust.",),
 }
-"""Override keys (or key prefixes) that only one oscillator form reads."""
+"""Override keys that only one oscillator form reads (a key ending in "." is a section)."""
 
 
 def inert_overrides(config: ControllerConfig, overrides: list[str]) -> list[str]:
@@ -153,7 +153,9 @@ def inert_overrides(config: ControllerConfig, overrides: list[str]) -> list[str]
     for item in overrides:
         key = ".".join(parse_override(item)[0])
         for other, keys in _FORM_KEYS.items():
-            if other != form and any(key == k or key.startswith(k) for k in keys if k):
+            if other != form and any(
+                key == k or (k.endswith(".") and key.startswith(k)) for k in keys
+            ):
                 lines.append(
                     f"override {key} has no effect: the oscillator form is {form!r} and only the "
                     f"{other!r} form reads it (docs/parameters.md)"
