@@ -34,6 +34,7 @@ def test_markdown_table_and_significance_summary(capsys):
     assert "IMPAIRED vs ASSISTED_OPTIMAL (p = 0.0378)" in out
 
 
+@pytest.mark.slow  # a whole statistics run (> 2 s)
 def test_json_is_the_full_report(capsys):
     code, out, _ = run(capsys, "--values", str(EXAMPLE), "--format", "json")
     assert code == 0

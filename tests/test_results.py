@@ -144,6 +144,7 @@ GOLDEN_METRICS = ROOT / "tests" / "golden" / "cohort_metrics.csv"
 COHORT_TRIAL = ROOT / "data" / "cohort" / "SIM01" / "trials" / "IMPAIRED" / "SIM01_IMPAIRED_01.c3d"
 
 
+@pytest.mark.slow  # a whole statistics run (> 2 s)
 def test_the_stats_table_holds_the_p_values_of_stats_json(tmp_path, capsys):
     from gaitsym.analysis.stats import analyze
 
