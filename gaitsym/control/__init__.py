@@ -17,10 +17,10 @@ clocks or logs, and nothing imports :mod:`gaitsym.hardware`, :mod:`gaitsym.logs`
   (:mod:`~gaitsym.control.assist`): :class:`AssistiveTorque`;
 - the series-elastic torque loop, eqs. 25-26 (:mod:`~gaitsym.control.sea`):
   :class:`SeaTorqueLoop`, :class:`SpringCurve`;
-- human-in-the-loop optimisation, section III: the objective, eqs. 27-29 and 42
+- human-in-the-loop optimisation, section III: the objective, eqs. 27-30 and 42
   (:mod:`~gaitsym.control.objective`, :func:`aan_objective`), the Gaussian process, eqs. 31-38
   (:mod:`~gaitsym.control.gp`), the expected improvement, eqs. 39-40
-  (:mod:`~gaitsym.control.acquisition`), the optimiser (:mod:`~gaitsym.control.bayesopt`,
+  (:mod:`~gaitsym.control.acquisition`), the optimiser, eq. 41 (:mod:`~gaitsym.control.bayesopt`,
   :class:`BayesianOptimizer`) and the episode schedule (:mod:`~gaitsym.control.hil`,
   :class:`HilSchedule`).
 
