@@ -8,6 +8,7 @@ through the real control loop, C3D motion capture + force plates per condition. 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -59,6 +60,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="controller configuration every subject walks with (default: the defaults)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--json",
+        action="store_true",
+        help='print {"out", "subjects": [{"subject", "hil_cycles", "stop_reason", "k_theta", '
+        '"k_varphi"}, ...]} instead of one line per subject',
+    )
     add_execution_options(parser, "subjects")
 
 
@@ -95,6 +102,9 @@ def run(args: argparse.Namespace) -> int:
         )
     finally:
         bar.close()
+    if args.json:
+        print(json.dumps({"out": str(args.out), "subjects": summaries}, indent=2))
+        return 0
     for s in summaries:
         optimum = (
             ""

@@ -129,6 +129,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="how Table I is printed (default markdown); json prints the full report",
     )
     parser.add_argument(
+        "--json",
+        action="store_const",
+        const="json",
+        dest="format",
+        help="the same as --format json (the other verbs' spelling)",
+    )
+    parser.add_argument(
         "--out",
         metavar="DIR",
         help="also write table1.csv, table1.tex, stats.json, stats.md, values.csv and "

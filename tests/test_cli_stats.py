@@ -38,6 +38,7 @@ def test_markdown_table_and_significance_summary(capsys):
 def test_json_is_the_full_report(capsys):
     code, out, _ = run(capsys, "--values", str(EXAMPLE), "--format", "json")
     assert code == 0
+    assert run(capsys, "--values", str(EXAMPLE), "--json")[:2] == (0, out)  # the same flag
     doc = json.loads(out)
     assert len(doc["table"]) == 4 * 3
     kw = [t for t in doc["tests"] if t["metric"] == "SAP_fle" and t["test"] == "kruskal"][0]

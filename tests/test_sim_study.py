@@ -269,9 +269,21 @@ def test_a_log_list_keeps_exactly_those_logs_and_study_toml_records_it(tmp_path,
     for logs in ("SIM02:S2", "none"):
         out = tmp_path / logs.replace(":", "_")
         argv = ["simulate", "--subjects", "2", "--seed", "11", "--logs", logs, "--out", str(out)]
-        assert main(argv + FAST) == 0
+        assert main(argv + FAST + ["--json"]) == 0
         folders[logs] = digests(out)
-    capsys.readouterr()
+        printed = capsys.readouterr().out
+    # --json: one summary per subject, as its protocol.json records the optimisation
+    doc = json.loads(printed)
+    assert doc["out"] == str(tmp_path / "none") and [s["subject"] for s in doc["subjects"]] == [
+        "SIM01",
+        "SIM02",
+    ]
+    for summary in doc["subjects"]:
+        hil = json.loads((tmp_path / "none" / summary["subject"] / "protocol.json").read_text())
+        assert (summary["k_theta"], summary["k_varphi"]) == (
+            hil["hil"]["optimum_k_theta"],
+            hil["hil"]["optimum_k_varphi"],
+        )
     kept = tmp_path / "SIM02_S2"
     assert [p for p in folders["SIM02:S2"] if p.endswith(".mcap")] == [
         os.path.join("SIM02", "sessions", "S2.mcap")
