@@ -350,6 +350,19 @@ def test_manifest_study(tmp_path):
     assert st.conditions.order == ("BASELINE", "EXO_AAN") and len(st.subjects) == 2
 
 
+def test_manifest_without_session_logs_under_the_controller_phase_has_bad_trials(tmp_path):
+    # no session_log, no start_ns: every trial is a bad trial with the reason (exit 2 in the
+    # CLI, or skipped), not a problem that stops the study from loading
+    st = S.study_from_manifest(
+        _manifest(tmp_path, GOOD), LAB, "BASELINE", phase_source="controller"
+    )
+    assert len(st.bad) == len(GOOD) and not any(s.trials for s in st.subjects)
+    assert all(
+        "phase source 'controller' needs the subject's session_log" in b.reason for b in st.bad
+    )
+    assert {(b.subject, b.condition) for b in st.bad} == {tuple(r.split(",")[:2]) for r in GOOD}
+
+
 def test_manifest_unknown_column_is_a_warning(tmp_path):
     st = S.study_from_manifest(
         _manifest(
