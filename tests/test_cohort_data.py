@@ -80,3 +80,36 @@ def test_the_shipped_session_2_log_replays_match_with_the_recorded_optimum():
     )
     hil_episodes = {e["hil_episode"] for e in protocol["episodes"] if e["hil_episode"] >= 0}
     assert len(result.episodes) == len(hil_episodes)
+
+
+@pytest.mark.slow
+def test_a_shipped_subject_is_what_gaitsym_simulate_makes_today():
+    """data/README.md says study.toml's arguments regenerate the folder byte for byte: one
+    subject without a log (SIM04, the quickest: 160 cycles of optimisation) is simulated
+    again with them and must equal the shipped folder file for file. This catches a change to
+    the simulator, the controller, the C3D writer or the protocol record that data/cohort was
+    not regenerated for (the whole folder: `gaitsym simulate` with study.toml's arguments)."""
+    from gaitsym.sim.study import StudyOptions, draw_subjects, simulate_subject
+
+    cohort = _cohort()
+    study = tomllib.loads((cohort / "study.toml").read_text())
+    assert "controller" not in study  # the default controller (else: load_study_controller)
+    options = StudyOptions(
+        subjects=len(study["subjects"]),
+        seed=study["seed"],
+        trial_cycles=study["trial_cycles"],
+        logs=study["logs"],
+    )
+    subject = next(
+        s for s in draw_subjects(options.subjects, options.seed) if s.subject_id == "SIM04"
+    )
+    assert "SIM04" not in _shipped_logs(cohort)  # no log: the cheap subject to re-simulate
+    made = dict(simulate_subject((subject, options, ())).files)
+    folder = cohort / "SIM04"
+    shipped = {p.relative_to(folder).as_posix(): p for p in folder.rglob("*") if p.is_file()}
+    assert sorted(made) == sorted(shipped)
+    differ = [name for name, path in sorted(shipped.items()) if path.read_bytes() != made[name]]
+    assert not differ, (
+        f"{len(differ)} file(s) of data/cohort/SIM04 differ from a fresh simulation (first: "
+        f"{differ[0]}): regenerate data/cohort with the command in data/README.md"
+    )
