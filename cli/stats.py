@@ -251,6 +251,23 @@ def _metrics_from_study(args: argparse.Namespace):
     return spec, result
 
 
+def _print_report(args: argparse.Namespace, report) -> None:
+    """Table I on stdout in ``--format`` (JSON: the whole report), the significance summary
+    after a Markdown table or on stderr (so that stdout stays a clean CSV / LaTeX table)."""
+    from gaitsym.analysis import stats
+
+    if args.format == "json":
+        sys.stdout.write(report.to_json())
+        return
+    sys.stdout.write(stats.render_table1(report, fmt=args.format))
+    summary = stats.render_significance_summary(report)
+    if args.format == "markdown":
+        sys.stdout.write("\n" + summary)
+    else:
+        sys.stderr.write(summary)
+    sys.stdout.flush()
+
+
 def run(args: argparse.Namespace) -> int:
     """Read or compute the values, run the statistics, print Table I, write ``--out`` files."""
     from gaitsym.errors import InputError
@@ -274,35 +291,29 @@ def run(args: argparse.Namespace) -> int:
             conditions=conditions,
             every_condition=False,
         )
-        report = stats.analyze(
-            values,
-            alpha=args.alpha,
-            conditions=conditions,
-            skipped=result.skipped_records(),
-            notes=result.left_out,
-            every_condition=False,
-        )
+        options = {
+            "skipped": result.skipped_records(),
+            "notes": result.left_out,
+            "every_condition": False,
+        }
     else:
         if args.skip_bad_trials:
             raise InputError("--skip-bad-trials needs --subjects or --manifest (trials to skip)")
         conditions = conditions_from_args(args)
         values = stats.read_values_csv(args.values, conditions)
-        report = stats.analyze(values, alpha=args.alpha, conditions=conditions)
+        options = {}
 
-    if args.format == "json":
-        sys.stdout.write(report.to_json())
+    def report():  # the statistics, and Table I on stdout
+        analysed = stats.analyze(values, alpha=args.alpha, conditions=conditions, **options)
+        _print_report(args, analysed)
+        return analysed
+
+    if args.out is None:
+        report()
     else:
-        sys.stdout.write(stats.render_table1(report, fmt=args.format))
-        summary = stats.render_significance_summary(report)
-        if args.format == "markdown":
-            sys.stdout.write("\n" + summary)
-        else:  # keep stdout a clean CSV / LaTeX table; the summary goes to stderr
-            sys.stderr.write(summary)
-
-    if args.out is not None:
         from gaitsym.analysis.outputs import write_outputs
 
-        done = write_outputs(
+        done = write_outputs(  # the statistics run while the study's figures render
             args.out,
             report,
             result,

@@ -137,6 +137,7 @@ def run_tasks(
     raise_errors: bool = False,
     progress: ProgressFn | None = None,
     on_outcome: Callable[[Outcome], None] | None = None,
+    meanwhile: Callable[[], None] | None = None,
 ) -> list[Outcome]:
     """Apply ``fn`` to every item; one :class:`Outcome` per item, in the order of ``items``.
 
@@ -149,6 +150,9 @@ def run_tasks(
     changes. With ``raise_errors`` the first task error is
     raised as it was raised (a worker's death as :class:`WorkerLost`) instead of becoming an
     outcome. ``KeyboardInterrupt`` always propagates (pending tasks are cancelled).
+    ``meanwhile()`` is called once in this process as soon as the first tasks have been sent,
+    so that the caller's own work overlaps with theirs (in-process runs call it first); an
+    exception it raises cancels the pending tasks and propagates.
     """
     check_execution(jobs, scheduler)
     results: list[Outcome | None] = [None] * len(items)
@@ -174,10 +178,13 @@ def run_tasks(
         progress(finished, len(items))
 
     report(0)
+    if not items or scheduler is None and (jobs == 1 or len(items) == 1):
+        if meanwhile is not None:
+            meanwhile()
     if not items:
         return []
     if scheduler is not None:
-        _run_dask(fn, items, scheduler, not raise_errors, emit, report)
+        _run_dask(fn, items, scheduler, not raise_errors, emit, report, meanwhile)
     elif jobs == 1 or len(items) == 1:
         for i in range(len(items)):
             report(1)
@@ -185,7 +192,7 @@ def run_tasks(
             emit(Outcome(i, value, error, False, seconds, "in-process", cpu))
             report(0)
     else:
-        _run_local(fn, items, jobs, not raise_errors, emit, report)
+        _run_local(fn, items, jobs, not raise_errors, emit, report, meanwhile)
     return [r for r in results if r is not None]
 
 
@@ -196,6 +203,7 @@ def _run_local(
     record: bool,
     emit: Callable[[Outcome], None],
     report: Callable[[int], None],
+    meanwhile: Callable[[], None] | None,
 ) -> None:
     """Local worker processes, at most ``jobs`` tasks in flight (so every task in flight is
     running). When a worker dies the pool breaks and every task in flight fails with it; the
@@ -218,6 +226,9 @@ def _run_local(
                         i = source.popleft()
                         running[pool.submit(_call, fn, items[i], record)] = i
                     report(len(running))
+                    if meanwhile is not None:  # the first tasks run: the caller's turn
+                        call, meanwhile = meanwhile, None
+                        call()
                     if not running:
                         break
                     finished, _ = wait(running, return_when=FIRST_COMPLETED)
@@ -310,6 +321,7 @@ def _run_dask(
     record: bool,
     emit: Callable[[Outcome], None],
     report: Callable[[int], None],
+    meanwhile: Callable[[], None] | None,
 ) -> None:
     """The workers of a dask.distributed cluster. Up to four tasks per worker thread are in
     flight (the cluster stays busy while results travel, and a killed client loses little);
@@ -343,6 +355,8 @@ def _run_dask(
 
         try:
             refill()
+            if meanwhile is not None:
+                meanwhile()
             for fut in pending:
                 i = running.pop(fut)
                 if fut.status == "finished":

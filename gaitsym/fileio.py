@@ -33,6 +33,20 @@ def _cannot_write(path: Path, exc: OSError) -> InputError:
     )
 
 
+def output_folder(path: str | os.PathLike[str], option: str | None = None) -> Path:
+    """Create the output folder ``path`` (and its parents) if needed; an InputError when it
+    cannot be (``option``: the parameter that named it, for the CLI's message)."""
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(
+            f"{out}: cannot create the output folder ({exc.strerror or exc}); choose another one",
+            option=option,
+        ) from None
+    return out
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success it replaces ``path``.

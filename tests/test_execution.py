@@ -118,6 +118,51 @@ def test_bad_execution_options_are_refused(jobs, scheduler, message):
 
 def test_no_items_no_work():
     assert run_tasks(square, [], jobs=2) == []
+    called: list[str] = []
+    assert run_tasks(square, [], jobs=2, meanwhile=lambda: called.append("x")) == []
+    assert called == ["x"]  # the caller's own work is done even when there are no tasks
+
+
+def wait_for_file(path: str) -> str:
+    """A task that can only finish once the caller's ``meanwhile`` has created ``path``."""
+    import time
+
+    for _ in range(2000):  # 20 s, then fail instead of hanging the suite
+        if os.path.exists(path):
+            return "saw it"
+        time.sleep(0.01)
+    return "timed out"
+
+
+def test_meanwhile_runs_in_this_process_while_the_workers_run_the_tasks(tmp_path):
+    marker = tmp_path / "meanwhile-ran"
+    where: list[int] = []
+
+    def meanwhile() -> None:
+        where.append(os.getpid())
+        marker.write_text("")
+
+    paths = [str(marker)] * 3  # three tasks on two workers: the third is sent after meanwhile
+    out = run_tasks(wait_for_file, paths, jobs=2, raise_errors=True, meanwhile=meanwhile)
+    assert [o.value for o in out] == ["saw it"] * 3 and where == [os.getpid()]
+
+
+def touch(path: str) -> None:
+    open(path, "w").close()
+
+
+def test_in_process_meanwhile_comes_first_and_its_error_stops_the_tasks(tmp_path):
+    order: list[str] = []
+    run_tasks(order.append, ["task"], meanwhile=lambda: order.append("meanwhile"))
+    assert order == ["meanwhile", "task"]
+
+    def refuse() -> None:
+        raise InputError("the caller's work failed")
+
+    paths = [str(tmp_path / f"task-{i}") for i in range(3)]
+    with pytest.raises(InputError, match="the caller's work failed"):
+        run_tasks(touch, paths, jobs=2, meanwhile=refuse)
+    assert not os.path.exists(paths[2])  # sent only after meanwhile: never
 
 
 def test_without_dask_a_scheduler_is_a_one_line_error_naming_the_install(monkeypatch, tmp_path):

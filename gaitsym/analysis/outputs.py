@@ -9,15 +9,16 @@ episodes and the GP/EI landscapes over region A). Every file is written atomical
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from gaitsym.analysis import plots
 from gaitsym.analysis.stats import StatsReport, write_report
 from gaitsym.analysis.study import Study, StudyResult, session_landscapes
 from gaitsym.errors import GaitsymError
-from gaitsym.fileio import write_text_atomic
+from gaitsym.fileio import output_folder, write_bytes_atomic, write_text_atomic
 
 SESSION = 2
 """The session whose log is drawn over its episodes (session 2 holds the optimisation)."""
@@ -38,13 +39,66 @@ def default_session_subject(study: Study) -> str | None:
     return logged[0] if logged else None
 
 
-def _csv(path: Path, frame) -> Path:
-    return write_text_atomic(path, frame.to_csv(index=False, float_format="%.10g"))
+def _csv_text(frame) -> str:
+    return frame.to_csv(index=False, float_format="%.10g")
+
+
+def _study_outputs(
+    out: Path, result: StudyResult, landscape_episodes: Sequence[int] | None
+) -> tuple[list[tuple[str, str]], list[plots.FigureSpec], list[str]]:
+    """The study's tables (file name, CSV text), its figures and the notes on what is left out."""
+    tables = [("metrics.csv", _csv_text(result.table)), ("trials.csv", _csv_text(result.trials))]
+    notes: list[str] = []
+    figures = [
+        plots.FigureSpec(
+            out / "hip_angles",
+            plots.hip_angle_figure,
+            (result.curves, result.phase_source),
+            {"conditions": result.conditions},
+        )
+    ]
+    session = result.session
+    if session is None and result.options.get("use_logs", True):
+        notes.append(f"no session-{SESSION} log in the study; session figures skipped")
+    if session is not None:
+        title = f"{session.subject}, session {session.session}"
+        tables.append(("session_episodes.csv", _csv_text(session.trace)))
+        figures.append(
+            plots.FigureSpec(
+                out / "session_episodes", plots.session_figure, (session.trace,), {"title": title}
+            )
+        )
+        try:
+            scapes = session_landscapes(session, landscape_episodes)
+        except GaitsymError as exc:
+            if landscape_episodes is not None:
+                raise
+            notes.append(f"{exc}; landscapes skipped")
+        else:
+            figures.append(
+                plots.FigureSpec(
+                    out / "bo_landscapes",
+                    plots.landscape_figure,
+                    (scapes,),
+                    {"title": f"{title}: GP objective and EI over region A"},
+                    cost=3.0,  # about three times the hip-angle figure's (data/cohort)
+                )
+            )
+    return tables, figures, notes
+
+
+def _table1_figure(out: Path, report: StatsReport) -> plots.FigureSpec:
+    return plots.FigureSpec(
+        out / "table1_bars",
+        plots.table1_bar_figure,
+        (report.summary, report.posthoc, report.values),
+        {"alpha": report.alpha, "conditions": report.conditions},
+    )
 
 
 def write_outputs(
     out_dir: str | os.PathLike[str],
-    report: StatsReport,
+    report: StatsReport | Callable[[], StatsReport],
     result: StudyResult | None = None,
     *,
     landscape_episodes: Sequence[int] | None = None,
@@ -53,62 +107,28 @@ def write_outputs(
     """Write the report, its figure and (with ``result``) the study's tables and figures into
     ``out_dir`` (created if needed).
 
+    ``report`` may also be a function that returns the report: it is then called in this
+    process while the study's figures render in the worker processes, so that the statistics
+    and the figures overlap (``gaitsym stats`` does this). Every file is written only once all
+    are ready: an error (in the statistics, in a figure) leaves ``out_dir`` as it was.
+
     ``landscape_episodes``: the HIL episodes whose landscapes are drawn (default: first GP,
     middle and last episode); an episode that has none is an InputError, while without the
     option a log without landscapes only skips the figure (said in ``notes``). ``jobs``:
     figures rendered in that many worker processes (the bytes do not depend on it).
     """
-    out = Path(out_dir)
-    files = list(write_report(report, out))
-    notes: list[str] = []
-    figures = [
-        plots.FigureSpec(
-            out / "table1_bars",
-            plots.table1_bar_figure,
-            (report.summary, report.posthoc, report.values),
-            {"alpha": report.alpha, "conditions": report.conditions},
-            cost=2.0,  # rendering takes about twice the hip-angle figure's (data/cohort)
-        )
-    ]
-    if result is not None:
-        files += [_csv(out / "metrics.csv", result.table), _csv(out / "trials.csv", result.trials)]
-        figures.append(
-            plots.FigureSpec(
-                out / "hip_angles",
-                plots.hip_angle_figure,
-                (result.curves, result.phase_source),
-                {"conditions": report.conditions},
-            )
-        )
-        session = result.session
-        if session is None and result.options.get("use_logs", True):
-            notes.append(f"no session-{SESSION} log in the study; session figures skipped")
-        if session is not None:
-            title = f"{session.subject}, session {session.session}"
-            files.append(_csv(out / "session_episodes.csv", session.trace))
-            figures.append(
-                plots.FigureSpec(
-                    out / "session_episodes",
-                    plots.session_figure,
-                    (session.trace,),
-                    {"title": title},
-                )
-            )
-            try:
-                scapes = session_landscapes(session, landscape_episodes)
-            except GaitsymError as exc:
-                if landscape_episodes is not None:
-                    raise
-                notes.append(f"{exc}; landscapes skipped")
-            else:
-                figures.append(
-                    plots.FigureSpec(
-                        out / "bo_landscapes",
-                        plots.landscape_figure,
-                        (scapes,),
-                        {"title": f"{title}: GP objective and EI over region A"},
-                        cost=3.0,  # about three times the hip-angle figure's
-                    )
-                )
-    files += plots.save_figures(figures, jobs=jobs)
+    out = output_folder(out_dir, option="out")
+    tables, figures, notes = (
+        ([], [], []) if result is None else _study_outputs(out, result, landscape_episodes)
+    )
+    done: dict[str, Any] = {}
+
+    def statistics() -> None:  # in this process, while the study's figures render
+        done["report"] = report() if callable(report) else report
+        done["table1"] = _table1_figure(out, done["report"]).render()
+
+    rendered = plots.render_figures(figures, jobs=jobs, meanwhile=statistics)
+    files = list(write_report(done["report"], out))
+    files += [write_text_atomic(out / name, text) for name, text in tables]
+    files += [write_bytes_atomic(p, data) for f in [done["table1"], *rendered] for p, data in f]
     return WrittenOutputs(tuple(files), tuple(notes))

@@ -251,15 +251,19 @@ def figure_bytes(fig, fmt: str) -> bytes:
     return buf.getvalue()
 
 
+def figure_files(
+    fig, path_stem: str | os.PathLike[str], formats: Sequence[str] = ("png", "pdf")
+) -> list[tuple[Path, bytes]]:
+    """``(<path_stem>.<fmt>, bytes)`` of ``fig`` rendered in each format (nothing written)."""
+    stem = Path(path_stem)
+    return [(stem.with_name(f"{stem.name}.{fmt}"), figure_bytes(fig, fmt)) for fmt in formats]
+
+
 def save_figure(
     fig, path_stem: str | os.PathLike[str], formats: Sequence[str] = ("png", "pdf")
 ) -> list[Path]:
     """Save ``fig`` as ``<path_stem>.<fmt>`` for each format, each file written atomically."""
-    stem = Path(path_stem)
-    return [
-        write_bytes_atomic(stem.with_name(f"{stem.name}.{fmt}"), figure_bytes(fig, fmt))
-        for fmt in formats
-    ]
+    return [write_bytes_atomic(p, data) for p, data in figure_files(fig, path_stem, formats)]
 
 
 # --------------------------------------------------------------------------------------------
@@ -754,8 +758,8 @@ def replay_figure(
 class FigureSpec:
     """One figure to build and save: ``build(*args, **kwargs)`` returns the figure (one of this
     module's figure functions), saved as ``path_stem``.png and .pdf. ``cost``: its rendering
-    time relative to the others (default 1): :func:`save_figures` starts the costliest
-    first, so that no long figure starts last."""
+    time relative to the others (default 1), by which :func:`render_figures` shares the
+    figures among its worker processes."""
 
     path_stem: Path
     build: Callable[..., Any]
@@ -763,17 +767,37 @@ class FigureSpec:
     kwargs: Mapping[str, Any] = field(default_factory=dict)
     cost: float = 1.0
 
+    def render(self) -> list[tuple[Path, bytes]]:
+        """The figure's files (PNG, PDF) as :func:`figure_files` gives them."""
+        return figure_files(self.build(*self.args, **self.kwargs), self.path_stem)
 
-def _render(spec: FigureSpec) -> list[Path]:
-    return save_figure(spec.build(*spec.args, **spec.kwargs), spec.path_stem)
+
+def _render_all(specs: Sequence[FigureSpec]) -> list[list[tuple[Path, bytes]]]:
+    return [spec.render() for spec in specs]
 
 
-def save_figures(specs: Sequence[FigureSpec], jobs: int = 1) -> list[Path]:
-    """Build and save several figures, in ``jobs`` worker processes when > 1, the costliest
-    (:attr:`FigureSpec.cost`) first.
+def share_by_cost(costs: Sequence[float], bins: int) -> list[list[int]]:
+    """Indices of ``costs`` shared among at most ``bins`` groups of similar total cost: the
+    costliest first, each to the group with the least so far (the first such group on ties),
+    so that no long item starts last."""
+    groups: list[list[int]] = [[] for _ in range(max(1, min(bins, len(costs))))]
+    totals = [0.0] * len(groups)
+    for i in sorted(range(len(costs)), key=lambda k: -costs[k]):  # stable: ties keep order
+        g = totals.index(min(totals))
+        groups[g].append(i)
+        totals[g] += costs[i]
+    return [g for g in groups if g]
 
-    Each figure is saved as PNG and PDF; the files written are returned in the order of
-    ``specs`` (the bytes do not depend on ``jobs``).
+
+def render_figures(
+    specs: Sequence[FigureSpec], jobs: int = 1, meanwhile: Callable[[], None] | None = None
+) -> list[list[tuple[Path, bytes]]]:
+    """Build and render several figures: each one's ``(path, bytes)`` files, in the order of
+    ``specs`` (the bytes do not depend on ``jobs``). Nothing is written.
+
+    With ``jobs`` > 1 the figures are shared among that many worker processes by their
+    :attr:`FigureSpec.cost` (:func:`share_by_cost`), one task each. ``meanwhile()`` runs in
+    this process while they render (:func:`gaitsym.execution.run_tasks`).
     """
     specs = list(specs)
     from gaitsym.execution import run_tasks
@@ -782,11 +806,22 @@ def save_figures(specs: Sequence[FigureSpec], jobs: int = 1) -> list[Path]:
         import matplotlib.backends.backend_agg
         import matplotlib.figure  # noqa: F401
 
-    order = sorted(range(len(specs)), key=lambda i: -specs[i].cost)  # stable: ties keep order
+    groups = share_by_cost([s.cost for s in specs], jobs)
     outcomes = run_tasks(
-        _render, [specs[i] for i in order], jobs=max(1, min(jobs, len(specs))), raise_errors=True
+        _render_all,
+        [[specs[i] for i in g] for g in groups],
+        jobs=max(1, min(jobs, len(groups))),
+        raise_errors=True,
+        meanwhile=meanwhile,
     )
-    files: list[list[Path]] = [[] for _ in specs]
-    for i, o in zip(order, outcomes):
-        files[i] = o.value or []
-    return [p for f in files for p in f]
+    rendered: list[list[tuple[Path, bytes]]] = [[] for _ in specs]
+    for g, outcome in zip(groups, outcomes):
+        for i, files in zip(g, outcome.value):
+            rendered[i] = files
+    return rendered
+
+
+def save_figures(specs: Sequence[FigureSpec], jobs: int = 1) -> list[Path]:
+    """Build and save several figures (:func:`render_figures`), each as PNG and PDF written
+    atomically; the files written, in the order of ``specs``."""
+    return [write_bytes_atomic(p, data) for f in render_figures(specs, jobs) for p, data in f]

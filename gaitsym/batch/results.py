@@ -24,7 +24,7 @@ from typing import Any
 from gaitsym._version import __version__
 from gaitsym.batch.grid import GridAxis
 from gaitsym.errors import InputError
-from gaitsym.fileio import atomic_path, write_text_atomic
+from gaitsym.fileio import atomic_path, output_folder, write_text_atomic
 from gaitsym.replay.result import ASYMMETRY_FIELDS, ReplayResult
 
 RESULTS_FILE = "results.parquet"
@@ -263,12 +263,7 @@ class ResultsFolder:
             raise ResultsExist(
                 f"{out}: holds the results of an earlier run; resume it or replace it", out
             )
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise InputError(
-                f"{out}: cannot create the output folder ({exc.strerror or exc}); choose another"
-            ) from None
+        output_folder(out)
         self.resume = resume and earlier
         if force and not resume:
             for name in OUTPUT_FILES:

@@ -21,7 +21,7 @@ from gaitsym.analysis.stats.report import (
 )
 from gaitsym.analysis.stats.values import VALUE_COLUMNS
 from gaitsym.errors import InputError
-from gaitsym.fileio import write_bytes_atomic
+from gaitsym.fileio import output_folder, write_bytes_atomic
 from gaitsym.vocabulary import (
     METRIC_DECIMALS,
     METRIC_UNITS,
@@ -323,14 +323,7 @@ REPORT_FILES: tuple[str, ...] = ("table1.csv", "table1.tex", "stats.json", "stat
 def write_report(report: StatsReport, out_dir: str | os.PathLike[str]) -> list[Path]:
     """Write :data:`REPORT_FILES` of ``report`` (:class:`StatsReport`) into ``out_dir``
     (created if needed), each atomically; returns their paths."""
-    out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(
-            f"{out}: cannot create the output folder ({exc.strerror}); choose another one",
-            option="out",
-        ) from None
+    out = output_folder(out_dir, option="out")
     texts = {
         "table1.csv": render_table1(report, fmt="csv"),
         "table1.tex": render_table1(report, fmt="latex"),
