@@ -3,7 +3,8 @@
 :func:`write_outputs` writes the statistics report (:func:`gaitsym.analysis.stats.write_report`),
 the Table I bar figure and, for a study computed from subject folders, the per-subject tables
 (metrics.csv, trials.csv), the hip-angle figure and one subject's session-2 figures (its
-episodes and the GP/EI landscapes over region A). Every file is written atomically.
+episodes and the GP/EI landscapes over region A). Every file is written atomically, and only
+once all of them are ready.
 """
 
 from __future__ import annotations
