@@ -222,6 +222,26 @@ def test_cohort_end_to_end_plausible():
     assert all(0.3 < summary[(c, "HPI")] < 3.0 for c in CONDITIONS)
 
 
+def test_the_longest_tasks_are_sent_first(monkeypatch):
+    """On data/cohort SIM03's subject task (its trials and its 25-MB log) is the longest and
+    the session figures' log read alone the shortest: sent first and last, so that no long
+    task starts when the other worker is about to fall idle."""
+    import gaitsym.execution
+
+    class Sent(Exception):
+        pass
+
+    def record(fn, items, **options):
+        raise Sent([("session" if t[0] == "session" else t[0].id) for t in items])
+
+    monkeypatch.setattr(gaitsym.execution, "run_tasks", record)
+    study = S.discover_study(_cohort())
+    with pytest.raises(Sent) as sent:
+        S.compute_study(study, session_subject="SIM03", jobs=2)
+    order = sent.value.args[0]
+    assert order[0] == "SIM03" and order[-1] == "session" and len(order) == 6
+
+
 @pytest.mark.slow
 def test_cohort_golden_table():
     res = _cohort_result()

@@ -373,6 +373,28 @@ def _task(args: tuple) -> Any:
     return compute_subject(*args)
 
 
+LOG_BYTE_COST = 0.1
+"""The time to read a byte of session log relative to analysing a byte of C3D trial (on
+data/cohort the 25.2-MB session-2 log reads in ~0.74 s, a subject's 4.8-4.9 MB of trials
+analyse in 1.0-1.35 s): :func:`compute_study` sends its tasks longest first by this estimate."""
+
+
+def _size(path: Path | None) -> int:
+    try:
+        return 0 if path is None else path.stat().st_size
+    except OSError:  # a missing file is found (and reported) by the task itself
+        return 0
+
+
+def _task_cost(args: tuple) -> float:
+    """The estimated time of a :func:`_task`, in bytes of C3D (:data:`LOG_BYTE_COST`)."""
+    if args[0] == "session":
+        return LOG_BYTE_COST * _size(args[1].log_for(args[2]))
+    spec, use_logs = args[0], args[4]
+    logs = sum(_size(s.log) for s in spec.sessions) if use_logs else 0
+    return sum(_size(t.path) for t in spec.trials) + LOG_BYTE_COST * logs
+
+
 def compute_study(
     study: Study,
     *,
@@ -455,7 +477,7 @@ def compute_study(
             raise InputError(
                 f"{chosen[0].folder}: no log of session {session} for the session figures"
             )
-        tasks.insert(0, ("session", chosen[0], session))  # the longest task first
+        tasks.insert(0, ("session", chosen[0], session))
     from gaitsym.execution import run_tasks
 
     if jobs > 1 or scheduler is not None:
@@ -464,10 +486,19 @@ def compute_study(
         import gaitsym.control.config
         import gaitsym.logs  # noqa: F401
 
+    # longest first, so that no long task starts last and keeps one worker busy alone
+    order = sorted(range(len(tasks)), key=lambda i: -_task_cost(tasks[i]))
     outcomes = run_tasks(
-        _task, tasks, jobs=jobs, scheduler=scheduler, raise_errors=True, progress=progress
+        _task,
+        [tasks[i] for i in order],
+        jobs=jobs,
+        scheduler=scheduler,
+        raise_errors=True,
+        progress=progress,
     )
-    results = [o.value for o in outcomes]
+    results: list[Any] = [None] * len(tasks)
+    for i, outcome in zip(order, outcomes):
+        results[i] = outcome.value
     session_data = None
     if session_subject is not None:
         session_data = results.pop(0)
