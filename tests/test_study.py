@@ -237,7 +237,7 @@ def test_the_longest_tasks_are_sent_first(monkeypatch):
     monkeypatch.setattr(gaitsym.execution, "run_tasks", record)
     study = S.discover_study(_cohort())
     with pytest.raises(Sent) as sent:
-        S.compute_study(study, session_subject="SIM03", jobs=2)
+        S.compute_study(study, session_subject="SIM03")
     order = sent.value.args[0]
     assert order[0] == "SIM03" and order[-1] == "session" and len(order) == 6
 
