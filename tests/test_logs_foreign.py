@@ -208,3 +208,58 @@ def test_resolve_says_what_a_path_points_at():
         resolve_path(defs, name, ("orientation_covariance", 9))
     with pytest.raises(FieldPathError, match="no field"):
         resolve_path(defs, name, ("orientaton",))
+
+
+def test_a_sqlite3_bag_is_refused_with_a_conversion_that_works(tmp_path, capsys):
+    """ROS 2 Humble records rosbag2 folders in sqlite3 storage by default. gaitsym reads MCAP
+    storage; its one-line error names a conversion without ROS, and that very command (run
+    here as the user would) gives a bag whose orientations read back as written."""
+    import shlex
+    import subprocess
+    import sys
+
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    from gaitsym.cli.main import main
+    from gaitsym.logs.foreign import open_source
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    T = store.types
+    cov = np.zeros(9)
+    bag = tmp_path / "walk_sqlite"
+    z = [np.sin(0.01 * i) for i in range(40)]
+    with Writer(bag, version=8, storage_plugin=StoragePlugin.SQLITE3) as writer:
+        conn = writer.add_connection("/imu/thigh_left", "sensor_msgs/msg/Imu", typestore=store)
+        for i, zi in enumerate(z):
+            t = 1_700_000_000_000_000_000 + 5_000_000 * i
+            stamp = T["builtin_interfaces/msg/Time"](sec=t // 10**9, nanosec=t % 10**9)
+            msg = T["sensor_msgs/msg/Imu"](
+                header=T["std_msgs/msg/Header"](stamp=stamp, frame_id="thigh"),
+                orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=zi, w=1.0),
+                orientation_covariance=cov,
+                angular_velocity=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
+                angular_velocity_covariance=cov,
+                linear_acceleration=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=9.8),
+                linear_acceleration_covariance=cov,
+            )
+            writer.write(conn, t, store.serialize_cdr(msg, "sensor_msgs/msg/Imu"))
+
+    for verb in ("inspect", "replay"):
+        assert main([verb, str(bag)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and "sqlite3" in err and "rosbags-convert" in err, err
+    command = shlex.split(err.split("`")[3])  # the second `...`: the rosbags-convert line
+    assert command[0] == "rosbags-convert"
+    subprocess.run([sys.executable, "-m", "rosbags.convert", *command[1:]], check=True)
+
+    with open_source(command[command.index("--dst") + 1]) as source:
+        (channel,) = source.channels
+        assert (channel.topic, channel.type_name) == ("/imu/thigh_left", "sensor_msgs/msg/Imu")
+        request = FieldRequest("z", ("orientation", "z"), "number")
+        read = [
+            ChannelDecoder(b.channel, [request]).decode(b)
+            for g in source.iter_blocks(["/imu/thigh_left"])
+            for b in g
+        ]
+    assert np.concatenate([r.values["z"] for r in read]).tolist() == z

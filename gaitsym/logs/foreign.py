@@ -698,6 +698,16 @@ class BagScanSource(Source):
             ]
 
 
+def to_mcap_hint(folder: Path) -> str:
+    """How to convert the rosbag2 folder ``folder`` of another storage (sqlite3) to MCAP
+    storage without a ROS installation (rosbags, also gaitsym's ``ros1`` extra)."""
+    return (
+        f"convert it to MCAP storage, no ROS needed: `pip install rosbags`, then "
+        f"`rosbags-convert --src {folder} --dst {folder}-mcap --dst-storage mcap` "
+        "(or `ros2 bag convert` with storage_id: mcap)"
+    )
+
+
 def _rosbag2_files(folder: Path) -> tuple[list[Path], list[str], list[str]]:
     """(split files in order, files listed but missing, notes) of a rosbag2 folder."""
     meta = folder / "metadata.yaml"
@@ -715,7 +725,7 @@ def _rosbag2_files(folder: Path) -> tuple[list[Path], list[str], list[str]]:
         if storage != "mcap":
             raise InputError(
                 f"{folder}: a rosbag2 folder stored as {storage!r}; gaitsym reads MCAP storage: "
-                "convert it with `ros2 bag convert -i BAG -o out.yaml` (storage_id: mcap)"
+                + to_mcap_hint(folder)
             )
         if info.get("compression_format") and info.get("compression_mode", "").upper() == "FILE":
             raise InputError(

@@ -69,9 +69,11 @@ def _bag_file(folder: Path) -> Path:
     """The MCAP file of a rosbag2 folder recorded in one file."""
     files = sorted(folder.glob("*.mcap"))
     if not files:
+        from gaitsym.logs.foreign import to_mcap_hint
+
         raise InputError(
-            f"{folder}: a rosbag2 folder without an .mcap file (storage sqlite3 is not read); "
-            "record with the mcap storage plugin or convert the bag to MCAP"
+            f"{folder}: a rosbag2 folder without an .mcap file (sqlite3 storage is not read); "
+            + to_mcap_hint(folder)
         )
     if len(files) > 1:
         raise InputError(
