@@ -210,11 +210,16 @@ def test_resolve_says_what_a_path_points_at():
         resolve_path(defs, name, ("orientaton",))
 
 
-def test_a_sqlite3_bag_is_refused_with_a_conversion_that_works(tmp_path, capsys):
+@pytest.mark.parametrize("distro", ["iron", "humble"])
+def test_a_sqlite3_bag_is_refused_with_a_conversion_that_works(tmp_path, capsys, distro):
     """ROS 2 Humble records rosbag2 folders in sqlite3 storage by default. gaitsym reads MCAP
     storage; its one-line error names a conversion without ROS, and that very command (run
-    here as the user would) gives a bag whose orientations read back as written."""
+    here as the user would) gives a bag whose orientations read back as written. rosbags
+    writes the Iron layout (schema 4: the message definitions stored); the Humble layout
+    (schema 3: no definitions, which the conversion takes from rosbags' type store) is made
+    from it by dropping what Iron added."""
     import shlex
+    import sqlite3
     import subprocess
     import sys
 
@@ -244,6 +249,13 @@ def test_a_sqlite3_bag_is_refused_with_a_conversion_that_works(tmp_path, capsys)
                 linear_acceleration_covariance=cov,
             )
             writer.write(conn, t, store.serialize_cdr(msg, "sensor_msgs/msg/Imu"))
+    if distro == "humble":
+        (db_file,) = bag.glob("*.db3")
+        with sqlite3.connect(db_file) as db:
+            db.execute("DROP TABLE message_definitions")
+            db.execute("ALTER TABLE topics DROP COLUMN type_description_hash")
+            db.execute("UPDATE schema SET schema_version = 3, ros_distro = 'humble'")
+        db.close()
 
     for verb in ("inspect", "replay"):
         assert main([verb, str(bag)]) == 2
