@@ -151,8 +151,10 @@ def run_tasks(
     raised as it was raised (a worker's death as :class:`WorkerLost`) instead of becoming an
     outcome. ``KeyboardInterrupt`` always propagates (pending tasks are cancelled).
     ``meanwhile()`` is called once in this process as soon as the first tasks have been sent,
-    so that the caller's own work overlaps with theirs (in-process runs call it first); an
-    exception it raises cancels the pending tasks and propagates.
+    so that the caller's own work overlaps with theirs (in-process runs call it first); the
+    tasks after the first ``jobs`` are sent when it has returned (so give each worker one
+    long task, as :func:`gaitsym.analysis.plots.render_figures` does), and an exception it
+    raises cancels the tasks not yet sent and propagates.
     """
     check_execution(jobs, scheduler)
     results: list[Outcome | None] = [None] * len(items)
