@@ -1,6 +1,7 @@
 """Mapped open-loop replay of a foreign ROS 2 log: speed, its parts, and memory.
 
-`python benchmarks/bench_foreign.py [--minutes 10] [--repeat 3] [--memory-minutes 10 60]`
+`python benchmarks/bench_foreign.py [--minutes 10] [--repeat 3] [--memory-minutes 10 60]
+[--storage mcap|sqlite3]`
 
 Writes a rosbag2-like MCAP (uncompressed chunks, as rosbag2 writes by default): three
 ``sensor_msgs/msg/Imu`` topics (pelvis, left and right thigh) at 200 Hz with a constant
@@ -26,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import statistics
 import subprocess
 import sys
@@ -227,11 +229,38 @@ def decode_only(path: Path, map_path: Path, convert: bool) -> int:
     return n
 
 
+def as_storage(log: Path, storage: str) -> Path:
+    """``log`` itself (``mcap``), or a rosbag2 folder in sqlite3 storage converted from it by
+    rosbags-convert (``sqlite3``: ROS 2 Humble's default storage; needs rosbags)."""
+    if storage == "mcap":
+        return log
+    folder = log.with_name(log.stem + "_sqlite3")
+    subprocess.run(
+        [sys.executable, "-m", "rosbags.convert", "--src", str(log), "--dst", str(folder)]
+        + ["--dst-storage", "sqlite3"],
+        check=True,
+        capture_output=True,
+    )
+    log.unlink()
+    return folder
+
+
+def _size_mb(path: Path) -> float:
+    files = [path] if path.is_file() else [p for p in path.iterdir() if p.is_file()]
+    return sum(p.stat().st_size for p in files) / 1e6
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, default=10.0)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--memory-minutes", type=float, nargs="*", default=[10.0, 60.0])
+    ap.add_argument(
+        "--storage",
+        choices=("mcap", "sqlite3"),
+        default="mcap",
+        help="replay the log as written (mcap) or converted to a sqlite3 rosbag2 folder",
+    )
     args = ap.parse_args()
 
     import gaitsym.control.oscillator as osc
@@ -245,6 +274,7 @@ def main() -> None:
         n_messages = write_log(log, args.minutes)
         write_s = time.perf_counter() - t0
         check_payloads(log)
+        log = as_storage(log, args.storage)
         session_s = 60.0 * args.minutes
         converted = Path(tmp) / "converted.mcap"
         replay_log(log, map_path=map_path, out_path=converted)
@@ -269,7 +299,8 @@ def main() -> None:
         print(f"controller modules: {'compiled (mypyc)' if compiled else 'pure Python'}")
         print(
             f"log: {args.minutes:g} min, 3 Imu + 1 JointState topics at {RATE:g} Hz, "
-            f"{n_messages} messages, {log.stat().st_size / 1e6:.1f} MB (written in {write_s:.1f} s); "
+            f"{n_messages} messages, {_size_mb(log):.1f} MB in {args.storage} storage (written "
+            f"in {write_s:.1f} s); "
             f"{result.ticks} ticks"
         )
         print(f"{'':34s}{'median s':>10s}{'x real time':>13s}{'share':>8s}")
@@ -295,6 +326,7 @@ def main() -> None:
         for minutes in args.memory_minutes:
             path = Path(tmp) / f"mem_{minutes:g}.mcap"
             write_log(path, minutes)
+            path = as_storage(path, args.storage)
             out = subprocess.run(
                 [sys.executable, "-c", MEMORY_SNIPPET, str(path), str(map_path)],
                 check=True,
@@ -303,8 +335,8 @@ def main() -> None:
                 cwd=tmp,
             )
             info = json.loads(out.stdout)
-            rows.append((minutes, path.stat().st_size / 1e6, info["maxrss_mb"], info["ticks"]))
-            path.unlink()
+            rows.append((minutes, _size_mb(path), info["maxrss_mb"], info["ticks"]))
+            shutil.rmtree(path) if path.is_dir() else path.unlink()
         print(f"{'log minutes':>12s}{'file MB':>10s}{'peak RSS MB':>14s}{'ticks':>10s}")
         for minutes, size, rss, ticks in rows:
             print(f"{minutes:12g}{size:10.1f}{rss:14.1f}{ticks:10d}")

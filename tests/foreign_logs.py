@@ -1,5 +1,6 @@
-"""Helpers for the tests of foreign-log replay: ROS 2 / ROS 1 / JSON recordings written with
-the field's own libraries (mcap-ros2-support, rosbags, mcap-ros1-support, mcap), and
+"""Helpers for the tests of foreign-log replay: ROS 2 (MCAP, sqlite3 rosbag2) / ROS 1 / JSON
+recordings written with the field's own libraries (mcap-ros2-support, rosbags,
+mcap-ros1-support, mcap), and
 synthetic body kinematics with a known hip angle (the truth the tests compare against).
 
 Message definitions come from rosbags' ROS 2 Humble / ROS 1 Noetic type stores, not from
@@ -91,13 +92,14 @@ def write_json(path: Path, streams: dict[str, tuple[str, np.ndarray, list[dict]]
         w.finish()
 
 
-def _ros1_message(type_name: str, m: dict, store):
-    """A ROS 2-style dict as a rosbags ROS 1 message object."""
+def _rosbags_message(type_name: str, m: dict, store):
+    """A ROS 2-style dict as a rosbags message object of ``store`` (ROS 1 or ROS 2: the
+    header gets a ``seq`` where the store's Header has one)."""
     types = store.types
     if type_name == "sensor_msgs/msg/Imu":
         V = types["geometry_msgs/msg/Vector3"]
         return types["sensor_msgs/msg/Imu"](
-            header=_ros1_header(m["header"], store),
+            header=_rosbags_header(m["header"], store),
             orientation=types["geometry_msgs/msg/Quaternion"](**m["orientation"]),
             orientation_covariance=np.zeros(9),
             angular_velocity=V(**m["angular_velocity"]),
@@ -106,7 +108,7 @@ def _ros1_message(type_name: str, m: dict, store):
             linear_acceleration_covariance=np.zeros(9),
         )
     return types["sensor_msgs/msg/JointState"](
-        header=_ros1_header(m["header"], store),
+        header=_rosbags_header(m["header"], store),
         name=m["name"],
         position=np.array(m["position"], dtype=float),
         velocity=np.zeros(0),
@@ -114,10 +116,12 @@ def _ros1_message(type_name: str, m: dict, store):
     )
 
 
-def _ros1_header(h: dict, store):
+def _rosbags_header(h: dict, store):
     Time = store.types["builtin_interfaces/msg/Time"]
-    return store.types["std_msgs/msg/Header"](
-        seq=0,
+    Header = store.types["std_msgs/msg/Header"]
+    seq = {"seq": 0} if "seq" in Header.__dataclass_fields__ else {}
+    return Header(
+        **seq,
         stamp=Time(sec=h["stamp"]["sec"], nanosec=h["stamp"]["nanosec"]),
         frame_id=h["frame_id"],
     )
@@ -129,17 +133,46 @@ def write_ros1_bag(path: Path, streams) -> None:
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS1_NOETIC)
+    with Writer(path) as w:
+        _write_with_rosbags(w, streams, store, store.serialize_ros1)
+
+
+def _write_with_rosbags(writer, streams, store, serialize) -> None:
+    """The messages of ``streams`` interleaved by stamp into a rosbags writer (log time =
+    stamp + 1 us), serialised by ``serialize(message, type)``."""
     events = sorted(
         (t, topic, m) for topic, (_, st, ms) in streams.items() for t, m in zip(st.tolist(), ms)
     )
-    with Writer(path) as w:
-        conns = {
-            topic: w.add_connection(topic, type_name, typestore=store)
-            for topic, (type_name, _, _) in streams.items()
-        }
-        for t, topic, m in events:
-            msg = _ros1_message(streams[topic][0], m, store)
-            w.write(conns[topic], t + 1000, store.serialize_ros1(msg, streams[topic][0]))
+    conns = {
+        topic: writer.add_connection(topic, type_name, typestore=store)
+        for topic, (type_name, _, _) in streams.items()
+    }
+    for t, topic, m in events:
+        msg = _rosbags_message(streams[topic][0], m, store)
+        writer.write(conns[topic], t + 1000, serialize(msg, streams[topic][0]))
+
+
+def write_ros2_sqlite3(path: Path, streams, layout: str = "iron") -> None:
+    """A rosbag2 folder in sqlite3 storage of the same messages (CDR), written with rosbags
+    (log time = stamp + 1 us). ``layout`` "iron": as rosbags writes it (schema 4, the message
+    definitions stored); "humble": what ROS 2 Humble writes (schema 3: no definitions, no
+    type hashes), made from it by dropping what Iron added."""
+    import sqlite3
+
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    with Writer(path, version=8, storage_plugin=StoragePlugin.SQLITE3) as w:
+        _write_with_rosbags(w, streams, store, store.serialize_cdr)
+    if layout == "humble":
+        (db_file,) = path.glob("*.db3")
+        db = sqlite3.connect(db_file)
+        with db:
+            db.execute("DROP TABLE message_definitions")
+            db.execute("ALTER TABLE topics DROP COLUMN type_description_hash")
+            db.execute("UPDATE schema SET schema_version = 3, ros_distro = 'humble'")
+        db.close()
 
 
 def write_ros1_mcap(path: Path, streams) -> None:
@@ -166,7 +199,7 @@ def write_ros1_mcap(path: Path, streams) -> None:
         w = Writer(f)
         for t, topic, m in events:
             type_name = streams[topic][0]
-            raw = store.serialize_ros1(_ros1_message(type_name, m, store), type_name)
+            raw = store.serialize_ros1(_rosbags_message(type_name, m, store), type_name)
             w.write_message(topic, decoders[type_name](bytes(raw)), log_time=t + 1000)
         w.finish()
 

@@ -210,68 +210,126 @@ def test_resolve_says_what_a_path_points_at():
         resolve_path(defs, name, ("orientaton",))
 
 
-@pytest.mark.parametrize("distro", ["iron", "humble"])
-def test_a_sqlite3_bag_is_refused_with_a_conversion_that_works(tmp_path, capsys, distro):
-    """ROS 2 Humble records rosbag2 folders in sqlite3 storage by default. gaitsym reads MCAP
-    storage; its one-line error names a conversion without ROS, and that very command (run
-    here as the user would) gives a bag whose orientations read back as written. rosbags
-    writes the Iron layout (schema 4: the message definitions stored); the Humble layout
-    (schema 3: no definitions, which the conversion takes from rosbags' type store) is made
-    from it by dropping what Iron added."""
-    import shlex
-    import sqlite3
-    import subprocess
+@pytest.mark.parametrize("layout", ["iron", "humble"])
+def test_a_sqlite3_bag_reads_back_as_written(tmp_path, capsys, monkeypatch, layout):
+    """ROS 2 Humble records rosbag2 folders in sqlite3 storage by default: read with Python's
+    sqlite3, the orientations come back exactly as rosbags wrote them, from the bag's own
+    definitions (Iron layout) or, when it stores none (Humble layout), rosbags' type store
+    (said in the notes). Without a map the folder is a one-line exit 2 naming the map."""
     import sys
 
-    from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.typesys import Stores, get_typestore
-
     from gaitsym.cli.main import main
+    from gaitsym.errors import InputError
     from gaitsym.logs.foreign import open_source
+    from tests.foreign_logs import T0_NS, imu_msg, write_ros2_sqlite3
 
-    store = get_typestore(Stores.ROS2_HUMBLE)
-    T = store.types
-    cov = np.zeros(9)
-    bag = tmp_path / "walk_sqlite"
-    z = [np.sin(0.01 * i) for i in range(40)]
-    with Writer(bag, version=8, storage_plugin=StoragePlugin.SQLITE3) as writer:
-        conn = writer.add_connection("/imu/thigh_left", "sensor_msgs/msg/Imu", typestore=store)
-        for i, zi in enumerate(z):
-            t = 1_700_000_000_000_000_000 + 5_000_000 * i
-            stamp = T["builtin_interfaces/msg/Time"](sec=t // 10**9, nanosec=t % 10**9)
-            msg = T["sensor_msgs/msg/Imu"](
-                header=T["std_msgs/msg/Header"](stamp=stamp, frame_id="thigh"),
-                orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=zi, w=1.0),
-                orientation_covariance=cov,
-                angular_velocity=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
-                angular_velocity_covariance=cov,
-                linear_acceleration=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=9.8),
-                linear_acceleration_covariance=cov,
-            )
-            writer.write(conn, t, store.serialize_cdr(msg, "sensor_msgs/msg/Imu"))
-    if distro == "humble":
-        (db_file,) = bag.glob("*.db3")
-        with sqlite3.connect(db_file) as db:
-            db.execute("DROP TABLE message_definitions")
-            db.execute("ALTER TABLE topics DROP COLUMN type_description_hash")
-            db.execute("UPDATE schema SET schema_version = 3, ros_distro = 'humble'")
-        db.close()
+    t = T0_NS + 5_000_000 * np.arange(40)
+    z = np.sin(0.01 * np.arange(40))
+    messages = [imu_msg(ti, (0.0, 0.0, zi, 1.0)) for ti, zi in zip(t.tolist(), z)]
+    bag = tmp_path / "walk"
+    write_ros2_sqlite3(bag, {"/imu/thigh_left": ("sensor_msgs/msg/Imu", t, messages)}, layout)
 
-    for verb in ("inspect", "replay"):
-        assert main([verb, str(bag)]) == 2
-        err = capsys.readouterr().err.strip()
-        assert "\n" not in err and "sqlite3" in err and "rosbags-convert" in err, err
-    command = shlex.split(err.split("`")[3])  # the second `...`: the rosbags-convert line
-    assert command[0] == "rosbags-convert"
-    subprocess.run([sys.executable, "-m", "rosbags.convert", *command[1:]], check=True)
-
-    with open_source(command[command.index("--dst") + 1]) as source:
+    with open_source(bag) as source:
         (channel,) = source.channels
-        assert (channel.topic, channel.type_name) == ("/imu/thigh_left", "sensor_msgs/msg/Imu")
+        assert (channel.topic, channel.type_name, channel.message_count) == (
+            "/imu/thigh_left",
+            "sensor_msgs/msg/Imu",
+            40,
+        )
         request = FieldRequest("z", ("orientation", "z"), "number")
         read = [
             ChannelDecoder(b.channel, [request]).decode(b)
-            for g in source.iter_blocks(["/imu/thigh_left"])
-            for b in g
+            for group in source.iter_blocks(["/imu/thigh_left"])
+            for b in group
         ]
-    assert np.concatenate([r.values["z"] for r in read]).tolist() == z
+        told = any("no message definitions" in n for n in source.notes)
+    assert np.concatenate([r.values["z"] for r in read]).tolist() == z.tolist()
+    assert np.concatenate([r.stamp_ns for r in read]).tolist() == t.tolist()
+    assert told == (layout == "humble")
+    if layout == "humble":  # without rosbags: one line saying what to install
+        with monkeypatch.context() as m:
+            m.setitem(sys.modules, "rosbags.typesys", None)
+            with pytest.raises(InputError, match=r"no message definitions .*gaitsym\[ros1\]"):
+                open_source(bag)
+
+    assert main(["inspect", str(bag)]) == 0
+    assert "/imu/thigh_left  sensor_msgs/msg/Imu  cdr" in capsys.readouterr().out
+    assert main(["replay", str(bag)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--suggest-map" in err and "--map map.toml" in err, err
+
+
+def test_another_rosbag2_storage_names_a_conversion(tmp_path, capsys):
+    from gaitsym.cli.main import main
+
+    bag = tmp_path / "walk"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text(
+        "rosbag2_bagfile_information:\n  version: 5\n  storage_identifier: leveldb\n"
+    )
+    assert main(["inspect", str(bag)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "'leveldb'" in err and "ros2 bag convert" in err and "\n" not in err
+
+
+def _messages(path) -> tuple[list[tuple[str, str, int]], dict[str, list[tuple[int, bytes]]]]:
+    """(topic, type, count) of every channel and, per topic, its (log time, payload) pairs."""
+    from gaitsym.logs.foreign import open_source
+
+    with open_source(path) as source:
+        channels = sorted((c.topic, c.type_name, c.message_count or 0) for c in source.channels)
+        data: dict[str, list[tuple[int, bytes]]] = {}
+        for group in source.iter_blocks([c.topic for c in source.channels]):
+            for b in group:
+                pairs = data.setdefault(b.channel.topic, [])
+                pairs += [(int(b.log_time_ns[i]), b.payload(i)) for i in range(len(b))]
+    return channels, {topic: sorted(pairs) for topic, pairs in data.items()}
+
+
+@pytest.mark.parametrize("name", ["talker", "cdr_test_0", "wbag_0"])
+def test_real_rosbag2_files_read_the_same_from_sqlite3_storage(real_data, tmp_path, name):
+    """The real rosbag2 files (../shared), converted to sqlite3 storage by rosbags-convert
+    (an independent implementation), read back with the same channels, counts, log times and
+    payload bytes as the MCAP originals."""
+    import subprocess
+    import sys
+
+    original = real_data / "mcap" / "rosbag2" / f"{name}.mcap"
+    converted = tmp_path / name
+    subprocess.run(
+        [sys.executable, "-m", "rosbags.convert", "--src", str(original), "--dst", str(converted)]
+        + ["--dst-storage", "sqlite3"],
+        check=True,
+        capture_output=True,
+    )
+    assert any(converted.glob("*.db3"))
+    assert _messages(converted) == _messages(original)
+
+
+def test_sqlite3_splits_read_in_order_as_one_log(tmp_path):
+    """A bag split over two .db3 files (listed in metadata.yaml) reads as the one bag."""
+    import yaml
+
+    from tests.foreign_logs import T0_NS, imu_msg, write_ros2_sqlite3
+
+    t = T0_NS + 5_000_000 * np.arange(30)
+    streams = [
+        {"/imu": ("sensor_msgs/msg/Imu", t[a:b], [imu_msg(ti, (0, 0, 0, 1)) for ti in t[a:b]])}
+        for a, b in ((0, 30), (0, 12), (12, 30))
+    ]
+    whole, first, second = (tmp_path / n for n in ("whole", "first", "second"))
+    for folder, s in zip((whole, first, second), streams):
+        write_ros2_sqlite3(folder, s)
+    (db,) = second.glob("*.db3")
+    db.rename(first / "first_1.db3")
+    meta = yaml.safe_load((first / "metadata.yaml").read_text())
+    info = meta["rosbag2_bagfile_information"]
+    info["relative_file_paths"] = [info["relative_file_paths"][0], "first_1.db3"]
+    (first / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    assert _messages(first) == _messages(whole)
+    (first / "first_1.db3").unlink()  # a listed split that is missing is damage
+    from gaitsym.logs.foreign import open_source
+
+    with open_source(first) as source:
+        assert source.damage is not None and "first_1.db3" in source.damage.reason
+        assert source.damage.recovered_messages == 12

@@ -24,6 +24,7 @@ from tests.foreign_logs import (
     write_ros1_bag,
     write_ros1_mcap,
     write_ros2,
+    write_ros2_sqlite3,
 )
 
 
@@ -238,7 +239,9 @@ def test_a_rosbag2_folder_with_two_splits_replays_as_one(walk, tmp_path, capsys)
 
 
 @pytest.mark.slow
-def test_ros1_bag_ros1_mcap_and_json_replay_like_the_ros2_log(with_encoders, tmp_path, capsys):
+def test_ros1_bag_ros1_mcap_json_and_sqlite3_replay_like_the_ros2_log(
+    with_encoders, tmp_path, capsys
+):
     b, path, theta, q, extra = with_encoders
     streams = imu_streams(b)
     t = b["t"] + 2_000_000
@@ -254,15 +257,23 @@ def test_ros1_bag_ros1_mcap_and_json_replay_like_the_ros2_log(with_encoders, tmp
     write_ros1_bag(bag, streams)
     write_ros1_mcap(ros1, streams)
     write_json(js, streams)
+    iron, humble = tmp_path / "walk_iron", tmp_path / "walk_humble"  # rosbag2, sqlite3
+    write_ros2_sqlite3(iron, streams)
+    write_ros2_sqlite3(humble, streams, layout="humble")
     tables = {}
-    for name, p in (("ros2", path), ("bag", bag), ("ros1", ros1), ("json", js)):
+    inputs = (("ros2", path), ("bag", bag), ("ros1", ros1), ("json", js))
+    for name, p in (*inputs, ("iron", iron), ("humble", humble)):
         code, table = _replay(p, map_text(b, extra=extra), tmp_path)
         out = json.loads(capsys.readouterr().out)
         assert code == 0, (name, out)
         tables[name] = table.read_bytes()
         if name == "bag":
             assert out["source_kind"] == "ros1-bag"
-    assert tables["bag"] == tables["ros2"] == tables["ros1"] == tables["json"]
+        if name in ("iron", "humble"):
+            assert out["source_kind"] == "rosbag2-sqlite3"
+            told = any("no message definitions" in n for n in out["notes"])
+            assert told == (name == "humble"), out["notes"]
+    assert len(set(tables.values())) == 1, {k: len(v) for k, v in tables.items()}
 
 
 def test_ros1_without_the_extra_says_how_to_install_it(

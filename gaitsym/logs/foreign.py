@@ -1,8 +1,8 @@
 """Reading logs gaitsym did not write: any ROS 2 / ROS 1 / JSON message, by field path.
 
 A *source* is one recording: an MCAP file, a rosbag2 folder (``metadata.yaml`` and its
-split ``.mcap`` files, read in order as one log) or a ROS 1 ``.bag`` file
-(:func:`open_source`). It lists its channels (:class:`SourceChannel`) and streams their raw
+split ``.mcap`` or sqlite3 ``.db3`` files, read in order as one log) or a ROS 1 ``.bag``
+file (:func:`open_source`). It lists its channels (:class:`SourceChannel`) and streams their raw
 payloads chunk by chunk (:class:`RawBlock`); memory is bounded by a chunk.
 
 A :class:`ChannelDecoder` turns a channel's payloads into numbers: the values at the
@@ -280,10 +280,21 @@ class Source:
     kind = "mcap"
     path: Path
     notes: list[str]
+    _missing: list[str]
+    # what gaitsym inspect says of a source that is not MCAP (its Inspection fields)
+    profile = "ros1"
+    library = "rosbag 2.0"
+    compression = "bag"
+    time_range: tuple[int, int] | None = None
+    channel_times: dict[tuple[int, int], tuple[int, int]] = {}
+    """Per channel key, its first and last log time (ns) when the source knows them."""
+
+    _channels: Mapping[Any, SourceChannel]
 
     @property
     def channels(self) -> list[SourceChannel]:
-        raise NotImplementedError
+        """The recording's channels, in the order the source found them."""
+        return list(self._channels.values())
 
     @property
     def total_bytes(self) -> int:
@@ -306,6 +317,10 @@ class Source:
     def session_info(self) -> dict[str, Any] | None:
         """A gaitsym SessionInfo, when the recording carries one."""
         return None
+
+    def missing(self, names: list[str]) -> None:
+        """Note split files that metadata.yaml lists and the folder lacks (damage)."""
+        self._missing = [f"split {n} listed in metadata.yaml is missing" for n in names]
 
     def __enter__(self) -> Source:
         return self
@@ -350,10 +365,6 @@ class McapSource(Source):
                         ch.message_encoding,
                         counts.get(cid) if reader.has_summary else reader.counts.get(cid, 0),
                     )
-
-    @property
-    def channels(self) -> list[SourceChannel]:
-        return list(self._channels.values())
 
     @property
     def total_bytes(self) -> int:
@@ -410,9 +421,29 @@ class McapSource(Source):
                 self._reader = None
             self._done += self._sizes[i]
 
-    def missing(self, names: list[str]) -> None:
-        """Note split files that metadata.yaml lists and the folder lacks (damage)."""
-        self._missing = [f"split {n} listed in metadata.yaml is missing" for n in names]
+
+def _in_blocks(messages: Iterable[tuple[SourceChannel, int, bytes]]) -> Iterator[list[RawBlock]]:
+    """Messages in log order, ``BAG_BLOCK`` at a time: per block one :class:`RawBlock` per
+    channel (for the sources read message by message: ROS 1 bags, sqlite3 rosbag2)."""
+    groups: dict[tuple[int, int], tuple[SourceChannel, list[int], list[bytes]]] = {}
+
+    def flush() -> list[RawBlock]:
+        return [
+            RawBlock(channel, np.array(times, dtype=np.int64), None, tuple(payloads))
+            for channel, times, payloads in groups.values()
+        ]
+
+    n = 0
+    for channel, t, payload in messages:
+        _, times, payloads = groups.setdefault(channel.key, (channel, [], []))
+        times.append(int(t))
+        payloads.append(bytes(payload))
+        n += 1
+        if n % BAG_BLOCK == 0:
+            yield flush()
+            groups.clear()
+    if groups:
+        yield flush()
 
 
 class BagSource(Source):
@@ -466,10 +497,6 @@ class BagSource(Source):
         )
 
     @property
-    def channels(self) -> list[SourceChannel]:
-        return list(self._channels.values())
-
-    @property
     def total_bytes(self) -> int:
         return self.path.stat().st_size
 
@@ -486,31 +513,15 @@ class BagSource(Source):
         conns = [c for c in self._reader.connections if c.topic in wanted]
         if not conns:
             return
-        groups: dict[tuple[int, int], tuple[list[int], list[bytes]]] = {}
-        n = 0
         total = sum(int(c.msgcount) for c in conns) or 1
 
-        def flush() -> list[RawBlock]:
-            out = [
-                RawBlock(self._channels[key[1]], np.array(t, dtype=np.int64), None, tuple(p))
-                for key, (t, p) in groups.items()
-                if t
-            ]
-            groups.clear()
-            return out
+        def messages() -> Iterator[tuple[SourceChannel, int, bytes]]:
+            for n, (conn, timestamp, data) in enumerate(self._reader.messages(connections=conns)):
+                if n % BAG_BLOCK == 0:
+                    self._pos = int(self.total_bytes * n / total)
+                yield self._by_conn[conn.id], timestamp, data
 
-        for conn, timestamp, data in self._reader.messages(connections=conns):
-            ch = self._by_conn[conn.id]
-            times, payloads = groups.setdefault(ch.key, ([], []))
-            times.append(int(timestamp))
-            payloads.append(bytes(data))
-            n += 1
-            if n % BAG_BLOCK == 0:
-                self._pos = int(self.total_bytes * n / total)
-                yield flush()
-        rest = flush()
-        if rest:
-            yield rest
+        yield from _in_blocks(messages())
         self._pos = self.total_bytes
 
     def __exit__(self, *exc: Any) -> None:
@@ -658,10 +669,6 @@ class BagScanSource(Source):
         )
 
     @property
-    def channels(self) -> list[SourceChannel]:
-        return list(self._channels.values())
-
-    @property
     def total_bytes(self) -> int:
         return self._size
 
@@ -675,41 +682,199 @@ class BagScanSource(Source):
 
     def iter_blocks(self, topics: Iterable[str]) -> Iterator[list[RawBlock]]:
         wanted = {k for k, c in self._channels.items() if c.topic in set(topics)}
-        groups: dict[int, tuple[list[int], list[bytes]]] = {}
-        n = 0
-        for conn, t, payload in self._messages():
-            key = self._conn.get(conn)
-            if key not in wanted:
-                continue
-            times, payloads = groups.setdefault(key, ([], []))
-            times.append(t)
-            payloads.append(payload)
-            n += 1
-            if n % BAG_BLOCK == 0:
-                yield [
-                    RawBlock(self._channels[k], np.array(tt, np.int64), None, tuple(pp))
-                    for k, (tt, pp) in groups.items()
-                ]
-                groups = {}
-        if groups:
-            yield [
-                RawBlock(self._channels[k], np.array(tt, np.int64), None, tuple(pp))
-                for k, (tt, pp) in groups.items()
-            ]
+        yield from _in_blocks(
+            (self._channels[key], t, payload)
+            for conn, t, payload in self._messages()
+            if (key := self._conn.get(conn)) in wanted
+        )
 
 
-def to_mcap_hint(folder: Path) -> str:
-    """How to convert the rosbag2 folder ``folder`` of another storage (sqlite3) to MCAP
-    storage without a ROS installation (rosbags, also gaitsym's ``ros1`` extra)."""
-    return (
-        f"convert it to MCAP storage, no ROS needed: `pip install rosbags`, then "
-        f"`rosbags-convert --src {folder} --dst {folder}-mcap --dst-storage mcap` "
-        "(or `ros2 bag convert` with storage_id: mcap)"
-    )
+class Sqlite3Source(Source):
+    """A rosbag2 folder in sqlite3 storage (ROS 2 Humble's default), its ``.db3`` splits read
+    in order with Python's sqlite3 module, the messages of the wanted topics in log-time order.
+
+    The message definitions are the bag's own (rosbag2 schema 4 and later: ROS 2 Iron on).
+    An older bag stores none: the standard message types' definitions then come from
+    rosbags' type store of the bag's ROS 2 distribution (``pip install 'gaitsym[ros1]'``), said
+    in :attr:`notes`; a type it does not know (a lab's own message) cannot be decoded.
+    """
+
+    kind = "rosbag2-sqlite3"
+    profile = "ros2"
+    compression = "none"
+
+    @property
+    def library(self) -> str:  # type: ignore[override]
+        distro = f", ROS 2 {self.ros_distro}" if self.ros_distro else ""
+        return f"rosbag2 sqlite3 (schema {self.schema_version}{distro})"
+
+    def __init__(self, path: Path, files: list[Path], notes: list[str] | None = None) -> None:
+        import sqlite3
+
+        self.path, self.files, self.notes = path, files, list(notes or [])
+        self._sizes = [f.stat().st_size for f in files]
+        self._pos = 0
+        self._missing: list[str] = []
+        self._dbs: list[Any] = []
+        self._topic_ids: list[dict[int, SourceChannel]] = []
+        self._file_counts: list[dict[int, int]] = []  # per split: topic id -> messages
+        found: dict[tuple[str, str], SourceChannel] = {}
+        stats: dict[tuple[str, str], tuple[int, int, int]] = {}  # count, first, last
+        ids: list[dict[int, tuple[str, str]]] = []
+        self.schema_version: int | None = None
+        self.ros_distro: str | None = None
+        for f in files:
+            try:
+                db = sqlite3.connect(f"{f.resolve().as_uri()}?mode=ro", uri=True)
+                self._dbs.append(db)
+                tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master")}
+                if not {"topics", "messages"} <= tables:
+                    raise InputError(
+                        f"{f}: not a rosbag2 sqlite3 split (no topics and messages tables)"
+                    )
+                if "schema" in tables:
+                    row = db.execute("SELECT * FROM schema").fetchone()
+                    if row:
+                        self.schema_version, self.ros_distro = (
+                            int(row[0]),
+                            (str(row[1]) if len(row) > 1 else None),
+                        )
+                defs: dict[str, tuple[str, str]] = {}
+                if "message_definitions" in tables:
+                    for typ, enc, text in db.execute(
+                        "SELECT topic_type, encoding, encoded_message_definition "
+                        "FROM message_definitions"
+                    ):
+                        defs[typ] = (enc, text)
+                counts = {
+                    tid: (n, lo, hi)
+                    for tid, n, lo, hi in db.execute(
+                        "SELECT topic_id, COUNT(*), MIN(timestamp), MAX(timestamp) "
+                        "FROM messages GROUP BY topic_id"
+                    )
+                }
+                here: dict[int, tuple[str, str]] = {}
+                for tid, name, typ, fmt in db.execute(
+                    "SELECT id, name, type, serialization_format FROM topics ORDER BY id"
+                ):
+                    key = (name, typ)
+                    if key not in found:
+                        enc, text = defs.get(typ) or self._store_definition(typ)
+                        found[key] = SourceChannel(
+                            (0, len(found)), name, typ, enc, text.encode("utf-8"), fmt
+                        )
+                    here[tid] = key
+                    if tid in counts:
+                        n, lo, hi = counts[tid]
+                        c0, lo0, hi0 = stats.get(key, (0, lo, hi))
+                        stats[key] = (c0 + n, min(lo0, lo), max(hi0, hi))
+                ids.append(here)
+                self._file_counts.append({tid: c[0] for tid, c in counts.items()})
+            except sqlite3.DatabaseError as exc:
+                self.close()
+                raise InputError(
+                    f"{f}: not a readable sqlite3 database ({exc}); check the file (is the "
+                    "bag complete?)"
+                ) from None
+            except BaseException:
+                self.close()
+                raise
+        self._channels = {
+            key: dataclasses.replace(ch, message_count=stats.get(key, (0,))[0])
+            for key, ch in found.items()
+        }
+        self._topic_ids = [{tid: self._channels[k] for tid, k in m.items()} for m in ids]
+        self.channel_times = {self._channels[k].key: (lo, hi) for k, (_, lo, hi) in stats.items()}
+        times = list(self.channel_times.values())
+        self.time_range: tuple[int, int] | None = (
+            (min(t[0] for t in times), max(t[1] for t in times)) if times else None
+        )
+
+    def _store_definition(self, type_name: str) -> tuple[str, str]:
+        """(encoding, text) of a type the bag has no definition of, from rosbags' type store."""
+        try:
+            from rosbags.typesys import Stores, get_typestore
+        except ImportError:
+            self.close()
+            raise InputError(
+                f"{self.path}: the bag stores no message definitions (recorded before ROS 2 "
+                f"Iron); gaitsym takes the standard types' definitions from rosbags: {ROS1_EXTRA}"
+            ) from None
+        distro = (self.ros_distro or "humble").upper()
+        store = get_typestore(getattr(Stores, f"ROS2_{distro}", Stores.LATEST))
+        try:
+            text, _ = store.generate_msgdef(type_name, ros_version=2)
+        except Exception:  # not a standard type (rosbags raises its own TypesysError)
+            self._note(
+                f"{self.path}: no definition of {type_name} (the bag stores none, and it is "
+                "not a standard ROS 2 type): its topics cannot be decoded"
+            )
+            return "ros2msg", ""
+        self._note(
+            f"{self.path}: the bag stores no message definitions (recorded before ROS 2 Iron): "
+            f"the standard types' definitions were taken from rosbags' ROS 2 {distro.lower()} "
+            "type store"
+        )
+        return "ros2msg", text
+
+    def _note(self, text: str) -> None:
+        if text not in self.notes:
+            self.notes.append(text)
+
+    @property
+    def total_bytes(self) -> int:
+        return sum(self._sizes)
+
+    @property
+    def position(self) -> int:
+        return self._pos
+
+    @property
+    def damage(self) -> Damage | None:
+        if not self._missing:
+            return None
+        read = sum(ch.message_count or 0 for ch in self._channels.values())
+        return Damage(
+            "; ".join(self._missing), read, None, False, self.total_bytes, self.total_bytes
+        )
+
+    def iter_blocks(self, topics: Iterable[str]) -> Iterator[list[RawBlock]]:
+        wanted = set(topics)
+
+        def messages() -> Iterator[tuple[SourceChannel, int, bytes]]:
+            done = 0
+            for db, size, channel_of, counts in zip(
+                self._dbs, self._sizes, self._topic_ids, self._file_counts
+            ):
+                tids = sorted(t for t, ch in channel_of.items() if ch.topic in wanted)
+                total = sum(counts.get(t, 0) for t in tids) or 1
+                if tids:
+                    rows = db.execute(
+                        "SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN "
+                        f"({','.join('?' * len(tids))}) ORDER BY timestamp, id",
+                        tids,
+                    )
+                    for n, (tid, t, data) in enumerate(rows):
+                        if n % BAG_BLOCK == 0:
+                            self._pos = done + int(size * n / total)
+                        yield channel_of[tid], t, data
+                done += size
+                self._pos = done
+
+        yield from _in_blocks(messages())
+
+    def close(self) -> None:
+        for db in self._dbs:
+            db.close()
+        self._dbs = []
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
 
 
-def _rosbag2_files(folder: Path) -> tuple[list[Path], list[str], list[str]]:
-    """(split files in order, files listed but missing, notes) of a rosbag2 folder."""
+def _rosbag2_files(folder: Path) -> tuple[list[Path], list[str], list[str], str]:
+    """(split files in order, files listed but missing, notes, storage: mcap or sqlite3) of a
+    rosbag2 folder."""
     meta = folder / "metadata.yaml"
     notes: list[str] = []
     if meta.is_file():
@@ -722,10 +887,10 @@ def _rosbag2_files(folder: Path) -> tuple[list[Path], list[str], list[str]]:
                 f"{meta}: not a rosbag2 metadata file ({type(exc).__name__}: {exc})"
             ) from None
         storage = str(info.get("storage_identifier", "mcap"))
-        if storage != "mcap":
+        if storage not in ("mcap", "sqlite3"):
             raise InputError(
-                f"{folder}: a rosbag2 folder stored as {storage!r}; gaitsym reads MCAP storage: "
-                + to_mcap_hint(folder)
+                f"{folder}: a rosbag2 folder stored as {storage!r}; gaitsym reads MCAP and "
+                "sqlite3 storage: convert it with `ros2 bag convert` (storage_id: mcap)"
             )
         if info.get("compression_format") and info.get("compression_mode", "").upper() == "FILE":
             raise InputError(
@@ -736,32 +901,37 @@ def _rosbag2_files(folder: Path) -> tuple[list[Path], list[str], list[str]]:
         files = [folder / p for p in listed if (folder / p).is_file()]
         missing = [p for p in listed if not (folder / p).is_file()]
     else:
-        files = sorted(folder.glob("*.mcap"), key=_split_index)
+        storage = "mcap" if any(folder.glob("*.mcap")) else "sqlite3"
+        suffix = ".mcap" if storage == "mcap" else ".db3"
+        files = sorted(folder.glob(f"*{suffix}"), key=_split_index)
         missing = []
         if files:
             notes.append(
                 f"{folder} has no metadata.yaml (a recording that did not close?): its "
-                f"{len(files)} .mcap files were read in the order of their split index"
+                f"{len(files)} {suffix} files were read in the order of their split index"
             )
     if not files:
         raise InputError(
-            f"{folder}: no .mcap split files found; give a rosbag2 folder (metadata.yaml and "
-            ".mcap files), an .mcap file or a ROS 1 .bag"
+            f"{folder}: no .mcap or .db3 split files found; give a rosbag2 folder "
+            "(metadata.yaml and its split files), an .mcap file or a ROS 1 .bag"
         )
-    return files, missing, notes
+    return files, missing, notes, storage
 
 
 def _split_index(p: Path) -> tuple[int, str]:
-    m = re.search(r"_(\d+)\.mcap$", p.name)
+    m = re.search(r"_(\d+)\.(mcap|db3)$", p.name)
     return (int(m.group(1)) if m else -1, p.name)
 
 
 def open_source(path: str | os.PathLike) -> Source:
-    """The recording at ``path``: an MCAP file, a rosbag2 folder or a ROS 1 ``.bag`` file."""
+    """The recording at ``path``: an MCAP file, a rosbag2 folder (MCAP or sqlite3 storage) or
+    a ROS 1 ``.bag`` file."""
     p = Path(path)
     if p.is_dir():
-        files, missing, notes = _rosbag2_files(p)
-        source = McapSource(p, files, notes)
+        files, missing, notes, storage = _rosbag2_files(p)
+        source: McapSource | Sqlite3Source = (
+            McapSource(p, files, notes) if storage == "mcap" else Sqlite3Source(p, files, notes)
+        )
         if missing:
             source.missing(missing)
         return source

@@ -311,15 +311,18 @@ def _combine(path: str, parts: list[Inspection], source: Any) -> Inspection:
 
 
 def _inspect_bag(source: Any) -> Inspection:
-    """A ROS 1 bag described from its connections (counts from the bag's index)."""
+    """A ROS 1 bag or a sqlite3 rosbag2 folder described from its connections or topics
+    (counts from the bag's index or tables; time ranges per channel when the source has
+    them, else the recording's)."""
+    from gaitsym.logs.foreign import ChannelDecoder
+
     start, end = source.time_range or (None, None)
     channels = []
     for ch in source.channels:
         count = int(ch.message_count or 0)
+        first, last = source.channel_times.get(ch.key, (start, end))
         error = None
         try:
-            from gaitsym.logs.foreign import ChannelDecoder
-
             ChannelDecoder(ch, [])
         except InputError as exc:
             error = str(exc)
@@ -327,12 +330,12 @@ def _inspect_bag(source: Any) -> Inspection:
             ChannelSummary(
                 ch.topic,
                 ch.schema_name,
-                "ros1msg",
-                "ros1",
+                ch.schema_encoding,
+                ch.message_encoding,
                 count,
-                _rate_hz(count, start, end),
-                start if count else None,
-                end if count else None,
+                _rate_hz(count, first, last),
+                first if count else None,
+                last if count else None,
                 error,
             )
         )
@@ -340,12 +343,12 @@ def _inspect_bag(source: Any) -> Inspection:
     return Inspection(
         path=str(source.path),
         file_bytes=source.total_bytes,
-        profile="ros1",
-        library="rosbag 2.0",
+        profile=source.profile,
+        library=source.library,
         channels=tuple(channels),
         start_time_ns=start,
         end_time_ns=end,
-        compression="bag",
+        compression=source.compression,
         chunk_count=0,
         has_summary=source.damage is None,
         metadata_names=(),

@@ -69,11 +69,11 @@ def _bag_file(folder: Path) -> Path:
     """The MCAP file of a rosbag2 folder recorded in one file."""
     files = sorted(folder.glob("*.mcap"))
     if not files:
-        from gaitsym.logs.foreign import to_mcap_hint
-
         raise InputError(
-            f"{folder}: a rosbag2 folder without an .mcap file (sqlite3 storage is not read); "
-            + to_mcap_hint(folder)
+            f"{folder}: a rosbag2 folder without an .mcap file holds no gaitsym session log; "
+            f"a recording of standard ROS messages (sqlite3 storage too) replays through a map "
+            f"file: `gaitsym inspect {folder} --suggest-map > map.toml`, check it, then "
+            f"`gaitsym replay {folder} --map map.toml` (docs/your-logs.md)"
         )
     if len(files) > 1:
         raise InputError(

@@ -59,7 +59,7 @@ class ReplayResult:
     """Everything ``gaitsym replay`` reports (``to_dict`` is the stable JSON interface).
 
     - ``source``: the input replayed; ``source_kind``: ``mcap``, ``csv``, ``rosbag2``,
-      ``ros1-bag``; ``inputs``: with a map file (``map_path``), what each mapped input held;
+      ``rosbag2-sqlite3``, ``ros1-bag``; ``inputs``: with a map file (``map_path``), what each mapped input held;
     - ``verdict``: ``match`` (every tick bit-identical), ``diverged`` or ``open-loop``
       (nothing to compare); ``first_divergence`` (:class:`Divergence`, None without one) and
       ``max_abs_diff``: per compared field, the largest absolute difference;
