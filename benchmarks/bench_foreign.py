@@ -65,7 +65,7 @@ units = "rad"
 MEMORY_SNIPPET = """
 import json, sys
 from gaitsym.replay import replay_log
-r = replay_log(sys.argv[1], map_path=sys.argv[2])
+r = replay_log(sys.argv[1], map_path=sys.argv[2], keep_ticks=False)  # as the command runs it
 hwm = [l for l in open("/proc/self/status") if l.startswith("VmHWM")][0].split()[1]
 print(json.dumps({"verdict": r.verdict, "ticks": r.ticks, "maxrss_mb": int(hwm) / 1024}))
 """

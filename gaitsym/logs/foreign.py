@@ -422,16 +422,24 @@ class McapSource(Source):
             self._done += self._sizes[i]
 
 
+def _block(channel: SourceChannel, times: list[int], payloads: list[bytes]) -> RawBlock:
+    """A block of messages read one by one: a byte matrix when they share one length (what
+    the CDR fast path decodes, as from an MCAP chunk), else the payloads as they are."""
+    t = np.array(times, dtype=np.int64)
+    width = len(payloads[0])
+    if width and all(len(p) == width for p in payloads):
+        matrix = np.frombuffer(b"".join(payloads), dtype=np.uint8).reshape(len(payloads), width)
+        return RawBlock(channel, t, matrix, None)
+    return RawBlock(channel, t, None, tuple(payloads))
+
+
 def _in_blocks(messages: Iterable[tuple[SourceChannel, int, bytes]]) -> Iterator[list[RawBlock]]:
     """Messages in log order, ``BAG_BLOCK`` at a time: per block one :class:`RawBlock` per
     channel (for the sources read message by message: ROS 1 bags, sqlite3 rosbag2)."""
     groups: dict[tuple[int, int], tuple[SourceChannel, list[int], list[bytes]]] = {}
 
     def flush() -> list[RawBlock]:
-        return [
-            RawBlock(channel, np.array(times, dtype=np.int64), None, tuple(payloads))
-            for channel, times, payloads in groups.values()
-        ]
+        return [_block(channel, times, payloads) for channel, times, payloads in groups.values()]
 
     n = 0
     for channel, t, payload in messages:
