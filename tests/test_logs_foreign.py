@@ -259,17 +259,35 @@ def test_a_sqlite3_bag_reads_back_as_written(tmp_path, capsys, monkeypatch, layo
     assert "\n" not in err and "--suggest-map" in err and "--map map.toml" in err, err
 
 
-def test_another_rosbag2_storage_names_a_conversion(tmp_path, capsys):
+@pytest.mark.parametrize(
+    ("fields", "needle"),
+    [
+        ("storage_identifier: leveldb", "'leveldb'"),
+        (
+            "storage_identifier: sqlite3\n  compression_format: zstd\n  compression_mode: MESSAGE",
+            "MESSAGE",
+        ),
+        (
+            "storage_identifier: mcap\n  compression_format: zstd\n  compression_mode: message",
+            "MESSAGE",
+        ),
+    ],
+)
+def test_a_rosbag2_folder_gaitsym_cannot_read_is_one_line_naming_a_conversion(
+    tmp_path, capsys, fields, needle
+):
+    """Another storage plugin, or every payload compressed on its own (which would decode as
+    garbage), is refused before any message is read."""
     from gaitsym.cli.main import main
 
     bag = tmp_path / "walk"
     bag.mkdir()
-    (bag / "metadata.yaml").write_text(
-        "rosbag2_bagfile_information:\n  version: 5\n  storage_identifier: leveldb\n"
-    )
+    (bag / "metadata.yaml").write_text(f"rosbag2_bagfile_information:\n  version: 5\n  {fields}\n")
+    (bag / "walk_0.db3").write_bytes(b"")
+    (bag / "walk_0.mcap").write_bytes(b"")
     assert main(["inspect", str(bag)]) == 2
     err = capsys.readouterr().err.strip()
-    assert "'leveldb'" in err and "ros2 bag convert" in err and "\n" not in err
+    assert needle in err and "ros2 bag convert" in err and "\n" not in err, err
 
 
 def _messages(path) -> tuple[list[tuple[str, str, int]], dict[str, list[tuple[int, bytes]]]]:

@@ -905,6 +905,13 @@ def _rosbag2_files(folder: Path) -> tuple[list[Path], list[str], list[str], str]
                 f"{folder}: split files compressed whole ({info['compression_format']}); "
                 "decompress them first (`ros2 bag decompress`)"
             )
+        if info.get("compression_format") and info.get("compression_mode", "").upper() == "MESSAGE":
+            # each payload is a compressed frame: decoding it as CDR would read garbage
+            raise InputError(
+                f"{folder}: every message compressed on its own ({info['compression_format']}, "
+                "compression_mode MESSAGE), which gaitsym does not read; convert the bag without "
+                "compression (`ros2 bag convert`)"
+            )
         listed = [str(p) for p in info.get("relative_file_paths") or []]
         files = [folder / p for p in listed if (folder / p).is_file()]
         missing = [p for p in listed if not (folder / p).is_file()]
