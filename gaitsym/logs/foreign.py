@@ -704,7 +704,7 @@ class Sqlite3Source(Source):
     The message definitions are the bag's own (rosbag2 schema 4 and later: ROS 2 Iron on).
     An older bag stores none: the standard message types' definitions then come from
     rosbags' type store of the bag's ROS 2 distribution (``pip install 'gaitsym[ros1]'``), said
-    in :attr:`notes`; a type it does not know (a lab's own message) cannot be decoded.
+    in its ``notes``; a type it does not know (a lab's own message) cannot be decoded.
     """
 
     kind = "rosbag2-sqlite3"
