@@ -60,6 +60,7 @@ def add_input_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--map",
+        dest="map_path",  # the library's name: its errors about the map say (option --map)
         metavar="MAP.toml",
         help="where the controller's inputs come from in a log of standard ROS messages "
         "(docs/your-logs.md; `gaitsym inspect --suggest-map LOG` writes a starter)",
@@ -78,7 +79,7 @@ def input_options(args: argparse.Namespace):
         config=load_config(args.config) if args.config else None,
         overrides=tuple(args.overrides),
         impaired_side=args.impaired_side,
-        map_path=os.path.abspath(args.map) if args.map else None,
+        map_path=os.path.abspath(args.map_path) if args.map_path else None,
     )
 
 

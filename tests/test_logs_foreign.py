@@ -256,7 +256,7 @@ def test_a_sqlite3_bag_reads_back_as_written(tmp_path, capsys, monkeypatch, layo
     assert "/imu/thigh_left  sensor_msgs/msg/Imu  cdr" in capsys.readouterr().out
     assert main(["replay", str(bag)]) == 2
     err = capsys.readouterr().err.strip()
-    assert "\n" not in err and "--suggest-map" in err and "--map map.toml" in err, err
+    assert "\n" not in err and "map file" in err and err.endswith("(option --map)"), err
 
 
 @pytest.mark.parametrize(

@@ -71,9 +71,9 @@ def _bag_file(folder: Path) -> Path:
     if not files:
         raise InputError(
             f"{folder}: a rosbag2 folder without an .mcap file holds no gaitsym session log; "
-            f"a recording of standard ROS messages (sqlite3 storage too) replays through a map "
-            f"file: `gaitsym inspect {folder} --suggest-map > map.toml`, check it, then "
-            f"`gaitsym replay {folder} --map map.toml` (docs/your-logs.md)"
+            "a recording of standard ROS messages (sqlite3 storage too) replays through a map "
+            "file (docs/your-logs.md: how to get a starter map from the recording)",
+            option="map_path",
         )
     if len(files) > 1:
         raise InputError(
