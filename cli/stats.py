@@ -281,7 +281,7 @@ def run(args: argparse.Namespace) -> int:
 
     from gaitsym.analysis import stats
 
-    spec = result = None
+    result = None
     if args.values is None:
         spec, result = _metrics_from_study(args)
         conditions = spec.conditions

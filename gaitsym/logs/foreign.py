@@ -281,10 +281,10 @@ class Source:
     path: Path
     notes: list[str]
     _missing: list[str]
-    # what gaitsym inspect says of a source that is not MCAP (its Inspection fields)
-    profile = "ros1"
-    library = "rosbag 2.0"
-    compression = "bag"
+    # what gaitsym inspect says of a source it does not scan as MCAP (its Inspection fields)
+    profile: str
+    library: str
+    compression: str
     time_range: tuple[int, int] | None = None
     channel_times: dict[tuple[int, int], tuple[int, int]] = {}
     """Per channel key, its first and last log time (ns) when the source knows them."""
@@ -454,10 +454,17 @@ def _in_blocks(messages: Iterable[tuple[SourceChannel, int, bytes]]) -> Iterator
         yield flush()
 
 
-class BagSource(Source):
-    """A ROS 1 ``.bag`` file (read with rosbags; messages decoded by mcap-ros1-support)."""
+class _Ros1Bag(Source):
+    """What the two readers of ROS 1 ``.bag`` files share."""
 
     kind = "ros1-bag"
+    profile = "ros1"
+    library = "rosbag 2.0"
+    compression = "bag"
+
+
+class BagSource(_Ros1Bag):
+    """A ROS 1 ``.bag`` file (read with rosbags; messages decoded by mcap-ros1-support)."""
 
     def __init__(self, path: Path) -> None:
         try:
@@ -540,12 +547,11 @@ class _CutBag(Exception):
     pass
 
 
-class BagScanSource(Source):
+class BagScanSource(_Ros1Bag):
     """A ROS 1 bag that rosbags cannot open (cut while recording: no index), read by
     scanning its records in order (what ``rosbag reindex`` does): every message before the
     first record cut short is kept and the rest is reported as damage."""
 
-    kind = "ros1-bag"
     _HEAD = b"#ROSBAG V2.0\n"
 
     def __init__(self, path: Path, why: str) -> None:
@@ -711,11 +717,6 @@ class Sqlite3Source(Source):
     profile = "ros2"
     compression = "none"
 
-    @property
-    def library(self) -> str:  # type: ignore[override]
-        distro = f", ROS 2 {self.ros_distro}" if self.ros_distro else ""
-        return f"rosbag2 sqlite3 (schema {self.schema_version}{distro})"
-
     def __init__(self, path: Path, files: list[Path], notes: list[str] | None = None) -> None:
         import sqlite3
 
@@ -791,6 +792,8 @@ class Sqlite3Source(Source):
             key: dataclasses.replace(ch, message_count=stats.get(key, (0,))[0])
             for key, ch in found.items()
         }
+        distro = f", ROS 2 {self.ros_distro}" if self.ros_distro else ""
+        self.library = f"rosbag2 sqlite3 (schema {self.schema_version}{distro})"
         self._topic_ids = [{tid: self._channels[k] for tid, k in m.items()} for m in ids]
         self.channel_times = {self._channels[k].key: (lo, hi) for k, (_, lo, hi) in stats.items()}
         times = list(self.channel_times.values())
@@ -900,15 +903,17 @@ def _rosbag2_files(folder: Path) -> tuple[list[Path], list[str], list[str], str]
                 f"{folder}: a rosbag2 folder stored as {storage!r}; gaitsym reads MCAP and "
                 "sqlite3 storage: convert it with `ros2 bag convert` (storage_id: mcap)"
             )
-        if info.get("compression_format") and info.get("compression_mode", "").upper() == "FILE":
+        compressed = info.get("compression_format")
+        mode = str(info.get("compression_mode", "")).upper()
+        if compressed and mode == "FILE":
             raise InputError(
-                f"{folder}: split files compressed whole ({info['compression_format']}); "
+                f"{folder}: split files compressed whole ({compressed}); "
                 "decompress them first (`ros2 bag decompress`)"
             )
-        if info.get("compression_format") and info.get("compression_mode", "").upper() == "MESSAGE":
+        if compressed and mode == "MESSAGE":
             # each payload is a compressed frame: decoding it as CDR would read garbage
             raise InputError(
-                f"{folder}: every message compressed on its own ({info['compression_format']}, "
+                f"{folder}: every message compressed on its own ({compressed}, "
                 "compression_mode MESSAGE), which gaitsym does not read; convert the bag without "
                 "compression (`ros2 bag convert`)"
             )
