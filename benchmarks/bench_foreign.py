@@ -1,7 +1,7 @@
 """Mapped open-loop replay of a foreign ROS 2 log: speed, its parts, and memory.
 
 `python benchmarks/bench_foreign.py [--minutes 10] [--repeat 3] [--memory-minutes 10 60]
-[--storage mcap|sqlite3]`
+[--storage mcap|sqlite3] [--compression none|file|message]`
 
 Writes a rosbag2-like MCAP (uncompressed chunks, as rosbag2 writes by default): three
 ``sensor_msgs/msg/Imu`` topics (pelvis, left and right thigh) at 200 Hz with a constant
@@ -229,15 +229,17 @@ def decode_only(path: Path, map_path: Path, convert: bool) -> int:
     return n
 
 
-def as_storage(log: Path, storage: str) -> Path:
-    """``log`` itself (``mcap``), or a rosbag2 folder in sqlite3 storage converted from it by
-    rosbags-convert (``sqlite3``: ROS 2 Humble's default storage; needs rosbags)."""
-    if storage == "mcap":
+def as_storage(log: Path, storage: str, compression: str = "none") -> Path:
+    """``log`` itself (``mcap``, no compression), or a rosbag2 folder converted from it by
+    rosbags-convert (needs rosbags) in ``storage`` (``sqlite3``: ROS 2 Humble's default),
+    compressed with zstd as rosbag2 does per ``compression`` (``file``, ``message``)."""
+    if storage == "mcap" and compression == "none":
         return log
-    folder = log.with_name(log.stem + "_sqlite3")
+    folder = log.with_name(f"{log.stem}_{storage}_{compression}")
     subprocess.run(
         [sys.executable, "-m", "rosbags.convert", "--src", str(log), "--dst", str(folder)]
-        + ["--dst-storage", "sqlite3"],
+        + ["--dst-storage", storage]
+        + ([] if compression == "none" else ["--compress", "zstd", "--compress-mode", compression]),
         check=True,
         capture_output=True,
     )
@@ -261,6 +263,13 @@ def main() -> None:
         default="mcap",
         help="replay the log as written (mcap) or converted to a sqlite3 rosbag2 folder",
     )
+    ap.add_argument(
+        "--compression",
+        choices=("none", "file", "message"),
+        default="none",
+        help="compress the rosbag2 folder with zstd as rosbag2 does: split files whole, or "
+        "every message (converted by rosbags-convert)",
+    )
     args = ap.parse_args()
 
     import gaitsym.control.oscillator as osc
@@ -274,7 +283,7 @@ def main() -> None:
         n_messages = write_log(log, args.minutes)
         write_s = time.perf_counter() - t0
         check_payloads(log)
-        log = as_storage(log, args.storage)
+        log = as_storage(log, args.storage, args.compression)
         session_s = 60.0 * args.minutes
         converted = Path(tmp) / "converted.mcap"
         replay_log(log, map_path=map_path, out_path=converted)
@@ -299,7 +308,8 @@ def main() -> None:
         print(f"controller modules: {'compiled (mypyc)' if compiled else 'pure Python'}")
         print(
             f"log: {args.minutes:g} min, 3 Imu + 1 JointState topics at {RATE:g} Hz, "
-            f"{n_messages} messages, {_size_mb(log):.1f} MB in {args.storage} storage (written "
+            f"{n_messages} messages, {_size_mb(log):.1f} MB in {args.storage} storage, "
+            f"rosbag2 compression {args.compression} (written "
             f"in {write_s:.1f} s); "
             f"{result.ticks} ticks"
         )
@@ -326,7 +336,7 @@ def main() -> None:
         for minutes in args.memory_minutes:
             path = Path(tmp) / f"mem_{minutes:g}.mcap"
             write_log(path, minutes)
-            path = as_storage(path, args.storage)
+            path = as_storage(path, args.storage, args.compression)
             out = subprocess.run(
                 [sys.executable, "-c", MEMORY_SNIPPET, str(path), str(map_path)],
                 check=True,

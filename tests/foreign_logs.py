@@ -152,18 +152,26 @@ def _write_with_rosbags(writer, streams, store, serialize) -> None:
         writer.write(conns[topic], t + 1000, serialize(msg, streams[topic][0]))
 
 
-def write_ros2_sqlite3(path: Path, streams, layout: str = "iron") -> None:
+def write_ros2_sqlite3(
+    path: Path, streams, layout: str = "iron", compression: str | None = None
+) -> None:
     """A rosbag2 folder in sqlite3 storage of the same messages (CDR), written with rosbags
     (log time = stamp + 1 us). ``layout`` "iron": as rosbags writes it (schema 4, the message
     definitions stored); "humble": what ROS 2 Humble writes (schema 3: no definitions, no
-    type hashes), made from it by dropping what Iron added."""
+    type hashes), made from it by dropping what Iron added. ``compression`` "file" or
+    "message": compressed with zstd as rosbag2 does (Iron layout only)."""
     import sqlite3
 
     from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
     from rosbags.typesys import Stores, get_typestore
 
+    assert compression is None or layout == "iron"
     store = get_typestore(Stores.ROS2_HUMBLE)
-    with Writer(path, version=8, storage_plugin=StoragePlugin.SQLITE3) as w:
+    writer = Writer(path, version=8, storage_plugin=StoragePlugin.SQLITE3)
+    if compression is not None:  # set before the bag is opened
+        writer.set_compression(CompressionMode[compression.upper()], CompressionFormat.ZSTD)
+    with writer as w:
         _write_with_rosbags(w, streams, store, store.serialize_cdr)
     if layout == "humble":
         (db_file,) = path.glob("*.db3")

@@ -264,20 +264,20 @@ def test_a_sqlite3_bag_reads_back_as_written(tmp_path, capsys, monkeypatch, layo
     [
         ("storage_identifier: leveldb", "'leveldb'"),
         (
-            "storage_identifier: sqlite3\n  compression_format: zstd\n  compression_mode: MESSAGE",
-            "MESSAGE",
+            "storage_identifier: sqlite3\n  compression_format: lz4\n  compression_mode: MESSAGE",
+            "'lz4' (compression_mode MESSAGE)",
         ),
         (
-            "storage_identifier: mcap\n  compression_format: zstd\n  compression_mode: message",
-            "MESSAGE",
+            "storage_identifier: mcap\n  compression_format: bz2\n  compression_mode: file",
+            "'bz2' (compression_mode FILE)",
         ),
     ],
 )
 def test_a_rosbag2_folder_gaitsym_cannot_read_is_one_line_naming_a_conversion(
     tmp_path, capsys, fields, needle
 ):
-    """Another storage plugin, or every payload compressed on its own (which would decode as
-    garbage), is refused before any message is read."""
+    """Another storage plugin, or a compression other than rosbag2's zstd (whose payloads
+    would decode as garbage), is refused before any message is read."""
     from gaitsym.cli.main import main
 
     bag = tmp_path / "walk"
@@ -304,24 +304,56 @@ def _messages(path) -> tuple[list[tuple[str, str, int]], dict[str, list[tuple[in
     return channels, {topic: sorted(pairs) for topic, pairs in data.items()}
 
 
-@pytest.mark.parametrize("name", ["talker", "cdr_test_0", "wbag_0"])
-def test_real_rosbag2_files_read_the_same_from_sqlite3_storage(real_data, tmp_path, name):
-    """The real rosbag2 files (../shared), converted to sqlite3 storage by rosbags-convert
-    (an independent implementation), read back with the same channels, counts, log times and
-    payload bytes as the MCAP originals."""
+def _convert(original, folder, storage: str, compression: str | None = None) -> None:
+    """``original`` converted by rosbags-convert (an independent implementation) into a
+    rosbag2 folder in ``storage``, compressed with zstd per ``compression`` (file, message)."""
     import subprocess
     import sys
 
-    original = real_data / "mcap" / "rosbag2" / f"{name}.mcap"
-    converted = tmp_path / name
     subprocess.run(
-        [sys.executable, "-m", "rosbags.convert", "--src", str(original), "--dst", str(converted)]
-        + ["--dst-storage", "sqlite3"],
+        [sys.executable, "-m", "rosbags.convert", "--src", str(original), "--dst", str(folder)]
+        + ["--dst-storage", storage]
+        + ([] if compression is None else ["--compress", "zstd", "--compress-mode", compression]),
         check=True,
         capture_output=True,
     )
+
+
+@pytest.mark.parametrize("name", ["talker", "cdr_test_0", "wbag_0"])
+def test_real_rosbag2_files_read_the_same_from_sqlite3_storage(real_data, tmp_path, name):
+    """The real rosbag2 files (../shared), converted to sqlite3 storage by rosbags-convert,
+    read back with the same channels, counts, log times and payload bytes as the MCAP
+    originals."""
+    original = real_data / "mcap" / "rosbag2" / f"{name}.mcap"
+    converted = tmp_path / name
+    _convert(original, converted, "sqlite3")
     assert any(converted.glob("*.db3"))
     assert _messages(converted) == _messages(original)
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+@pytest.mark.parametrize("mode", ["file", "message"])
+def test_real_rosbag2_files_compressed_by_rosbag2_read_the_same(
+    real_data, tmp_path, monkeypatch, storage, mode
+):
+    """``ros2 bag record --compression-format zstd --compression-mode file|message``: the
+    real rosbag2 files compressed so by rosbags-convert read back with the original channels,
+    counts, log times and payload bytes; the decompressed copy of a file-compressed bag is
+    gone once the source is closed, and inspect names the compression."""
+    import tempfile
+
+    from gaitsym.logs import inspect_log
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    for name in ("talker", "cdr_test_0", "wbag_0"):
+        original = real_data / "mcap" / "rosbag2" / f"{name}.mcap"
+        folder = tmp_path / f"{name}_{storage}_{mode}"
+        _convert(original, folder, storage, mode)
+        assert any(folder.glob("*.zstd")) == (mode == "file")
+        assert _messages(folder) == _messages(original)
+        assert inspect_log(folder).compression.endswith(f"; rosbag2 zstd per {mode}")
+    assert not any((tmp_path / "tmp").iterdir())
 
 
 def test_sqlite3_splits_read_in_order_as_one_log(tmp_path):
@@ -351,3 +383,45 @@ def test_sqlite3_splits_read_in_order_as_one_log(tmp_path):
     with open_source(first) as source:
         assert source.damage is not None and "first_1.db3" in source.damage.reason
         assert source.damage.recovered_messages == 12
+
+
+def test_damaged_zstd_compression_is_one_line_and_leaves_no_copy(tmp_path, monkeypatch, capsys):
+    """A file-compressed split that ends inside its zstd frame, or a per-message payload that
+    is not a whole zstd frame, is a one-line exit 2 naming the file (and the message), never a
+    shorter log; no decompressed copy is left behind."""
+    import sqlite3
+    import tempfile
+
+    from gaitsym.cli.main import main
+    from tests.foreign_logs import T0_NS, imu_msg, write_ros2_sqlite3
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    t = T0_NS + 5_000_000 * np.arange(30)
+    streams = {"/imu": ("sensor_msgs/msg/Imu", t, [imu_msg(ti, (0, 0, 0, 1)) for ti in t])}
+    whole, each = tmp_path / "whole", tmp_path / "each"
+    write_ros2_sqlite3(whole, streams, compression="file")
+    write_ros2_sqlite3(each, streams, compression="message")
+    assert main(["inspect", str(whole)]) == main(["inspect", str(each)]) == 0
+    capsys.readouterr()
+
+    (split,) = whole.glob("*.db3.zstd")
+    split.write_bytes(split.read_bytes()[: split.stat().st_size // 2])
+    assert main(["inspect", str(whole)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and split.name in err and "ends inside a frame" in err, err
+
+    (db_file,) = each.glob("*.db3")
+    with sqlite3.connect(db_file) as db:  # the 8th message's frame loses its last bytes
+        (data,) = db.execute("SELECT data FROM messages WHERE id = 8").fetchone()
+        db.execute("UPDATE messages SET data = ? WHERE id = 8", (data[:-3],))
+    db.close()
+    bad = sorted(t.tolist())[7] + 1_000  # log time = stamp + 1 us
+    from gaitsym.errors import InputError
+    from gaitsym.logs.foreign import open_source
+
+    with open_source(each) as source, pytest.raises(InputError) as caught:
+        for _ in source.iter_blocks(["/imu"]):
+            pass
+    assert f"/imu at log time {bad} ns is not a whole zstd frame" in str(caught.value)
+    assert not any((tmp_path / "tmp").iterdir())

@@ -260,19 +260,25 @@ def test_ros1_bag_ros1_mcap_json_and_sqlite3_replay_like_the_ros2_log(
     iron, humble = tmp_path / "walk_iron", tmp_path / "walk_humble"  # rosbag2, sqlite3
     write_ros2_sqlite3(iron, streams)
     write_ros2_sqlite3(humble, streams, layout="humble")
+    zipped = {m: tmp_path / f"walk_zstd_{m}" for m in ("file", "message")}  # rosbag2's zstd
+    for mode, folder in zipped.items():
+        write_ros2_sqlite3(folder, streams, compression=mode)
     tables = {}
     inputs = (("ros2", path), ("bag", bag), ("ros1", ros1), ("json", js))
-    for name, p in (*inputs, ("iron", iron), ("humble", humble)):
+    rosbag2 = (("iron", iron), ("humble", humble), *zipped.items())
+    for name, p in (*inputs, *rosbag2):
         code, table = _replay(p, map_text(b, extra=extra), tmp_path)
         out = json.loads(capsys.readouterr().out)
         assert code == 0, (name, out)
         tables[name] = table.read_bytes()
         if name == "bag":
             assert out["source_kind"] == "ros1-bag"
-        if name in ("iron", "humble"):
+        if name in ("iron", "humble", *zipped):
             assert out["source_kind"] == "rosbag2-sqlite3"
             told = any("no message definitions" in n for n in out["notes"])
             assert told == (name == "humble"), out["notes"]
+        unpacked = any("compressed whole (zstd)" in n for n in out.get("notes", []))
+        assert unpacked == (name == "file"), out.get("notes")
     assert len(set(tables.values())) == 1, {k: len(v) for k, v in tables.items()}
 
 

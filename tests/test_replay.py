@@ -417,3 +417,27 @@ def test_the_mean_symmetry_errors_are_the_closed_form_of_a_scaled_leg(tmp_path, 
     assert asym["mean_abs_e_theta_ex_deg"] == pytest.approx(0.2 * -waveform.min(), abs=0.02)
     sample = 0.01 / 1.13
     assert asym["mean_abs_e_varphi_fle"] < 3 * sample and asym["mean_abs_e_varphi_ex"] < 3 * sample
+
+
+def test_a_rosbag2_folder_of_a_session_log_replays_unless_rosbag2_compressed_it(
+    short_session, tmp_path, capsys
+):
+    """A session log in a rosbag2 folder (metadata.yaml beside it) replays as the log does;
+    when metadata.yaml says rosbag2 compressed it, the verified replay, which reads the MCAP
+    as it is, says so in one line (exit 2) instead of decoding compressed payloads."""
+    import shutil
+
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    shutil.copy(short_session, bag / "bag_0.mcap")
+    meta = "rosbag2_bagfile_information:\n  version: 5\n  storage_identifier: mcap\n"
+    files = "  relative_file_paths:\n  - bag_0.mcap\n"
+    (bag / "metadata.yaml").write_text(meta + files)
+    assert main(["replay", str(bag), "--json", "--quiet"]) == 0
+    assert json.loads(capsys.readouterr().out)["verdict"] == "match"
+    zstd = "  compression_format: zstd\n  compression_mode: MESSAGE\n"
+    (bag / "metadata.yaml").write_text(meta + zstd + files)
+    assert main(["replay", str(bag), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "compressed by rosbag2 (zstd per message)" in err, err
+    assert err.endswith("(option --map)"), err

@@ -1,9 +1,10 @@
 """Reading logs gaitsym did not write: any ROS 2 / ROS 1 / JSON message, by field path.
 
 A *source* is one recording: an MCAP file, a rosbag2 folder (``metadata.yaml`` and its
-split ``.mcap`` or sqlite3 ``.db3`` files, read in order as one log) or a ROS 1 ``.bag``
-file (:func:`open_source`). It lists its channels (:class:`SourceChannel`) and streams their raw
-payloads chunk by chunk (:class:`RawBlock`); memory is bounded by a chunk.
+split ``.mcap`` or sqlite3 ``.db3`` files, read in order as one log; rosbag2's zstd
+compression undone, :mod:`gaitsym.logs.zstd`) or a ROS 1 ``.bag`` file (:func:`open_source`).
+It lists its channels (:class:`SourceChannel`) and streams their raw payloads chunk by chunk
+(:class:`RawBlock`); memory is bounded by a chunk.
 
 A :class:`ChannelDecoder` turns a channel's payloads into numbers: the values at the
 requested field paths (:class:`FieldRequest`: a quaternion, a number, an element of an array
@@ -30,6 +31,7 @@ import dataclasses
 import json
 import os
 import re
+import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from gaitsym.errors import InputError
-from gaitsym.logs import schema as _schema
+from gaitsym.logs import schema as _schema, zstd as _zstd
 from gaitsym.logs.cdr import PayloadLayout
 from gaitsym.logs.decoding import ros2_decoder, schema_text
 from gaitsym.logs.scanner import Damage, LogReader, SkippedChunk
@@ -322,11 +324,34 @@ class Source:
         """Note split files that metadata.yaml lists and the folder lacks (damage)."""
         self._missing = [f"split {n} listed in metadata.yaml is missing" for n in names]
 
+    bag_compression: str | None = None
+    """rosbag2's compression of the recording (``zstd per file``, ``zstd per message``)."""
+    _unpack: _zstd.MessageDecompressor | None = None
+    _scratch: tempfile.TemporaryDirectory[str] | None = None
+
+    def _rosbag2_compression(
+        self, mode: str | None, scratch: tempfile.TemporaryDirectory[str] | None
+    ) -> None:
+        """Read as rosbag2 compressed it: ``file`` (the splits given are the decompressed
+        copies in ``scratch``, removed on :meth:`close`) or ``message`` (each payload is
+        decompressed as it is read)."""
+        self._scratch = scratch
+        if mode is not None:
+            self.bag_compression = f"zstd per {mode}"
+        if mode == "message":
+            self._unpack = _zstd.MessageDecompressor(self.path)
+
+    def close(self) -> None:
+        """Release the files (and remove a decompressed copy)."""
+        if self._scratch is not None:
+            self._scratch.cleanup()
+            self._scratch = None
+
     def __enter__(self) -> Source:
         return self
 
     def __exit__(self, *exc: Any) -> None:
-        pass
+        self.close()
 
 
 class McapSource(Source):
@@ -413,13 +438,24 @@ class McapSource(Source):
                         yield group
                         group = []
                     chunk = b.chunk
-                    group.append(RawBlock(channel, b.log_time_ns, b.payloads, b.raw))
+                    block = RawBlock(channel, b.log_time_ns, b.payloads, b.raw)
+                    group.append(block if self._unpack is None else self._unpacked(block))
                 if group:
                     yield group
                 if reader.damage is not None:
                     self._damages.append((f.name, reader.damage))
                 self._reader = None
             self._done += self._sizes[i]
+
+    def _unpacked(self, block: RawBlock) -> RawBlock:
+        assert self._unpack is not None
+        times = block.log_time_ns.tolist()
+        topic = block.channel.topic
+        return _block(
+            block.channel,
+            times,
+            [self._unpack(block.payload(i), topic, t) for i, t in enumerate(times)],
+        )
 
 
 def _block(channel: SourceChannel, times: list[int], payloads: list[bytes]) -> RawBlock:
@@ -539,8 +575,9 @@ class BagSource(_Ros1Bag):
         yield from _in_blocks(messages())
         self._pos = self.total_bytes
 
-    def __exit__(self, *exc: Any) -> None:
+    def close(self) -> None:
         self._reader.close()
+        super().close()
 
 
 class _CutBag(Exception):
@@ -851,6 +888,7 @@ class Sqlite3Source(Source):
 
     def iter_blocks(self, topics: Iterable[str]) -> Iterator[list[RawBlock]]:
         wanted = set(topics)
+        unpack = self._unpack
 
         def messages() -> Iterator[tuple[SourceChannel, int, bytes]]:
             done = 0
@@ -868,7 +906,10 @@ class Sqlite3Source(Source):
                     for n, (tid, t, data) in enumerate(rows):
                         if n % BAG_BLOCK == 0:
                             self._pos = done + int(size * n / total)
-                        yield channel_of[tid], t, data
+                        channel = channel_of[tid]
+                        if unpack is not None:
+                            data = unpack(data, channel.topic, t)
+                        yield channel, t, data
                 done += size
                 self._pos = done
 
@@ -878,14 +919,27 @@ class Sqlite3Source(Source):
         for db in self._dbs:
             db.close()
         self._dbs = []
-
-    def __exit__(self, *exc: Any) -> None:
-        self.close()
+        super().close()
 
 
-def _rosbag2_files(folder: Path) -> tuple[list[Path], list[str], list[str], str]:
-    """(split files in order, files listed but missing, notes, storage: mcap or sqlite3) of a
-    rosbag2 folder."""
+@dataclass
+class Rosbag2Folder:
+    """What metadata.yaml (or, without it, the file names) says of a rosbag2 folder."""
+
+    files: list[Path]
+    """The split files in order (present ones)."""
+    missing: list[str]
+    """Split files listed in metadata.yaml that the folder lacks."""
+    notes: list[str]
+    storage: str
+    """``mcap`` or ``sqlite3``."""
+    compression: str | None = None
+    """``file`` (split files compressed whole) or ``message`` (each payload), else None."""
+
+
+def rosbag2_folder(folder: Path) -> Rosbag2Folder:
+    """What a rosbag2 folder holds, from its metadata.yaml (or, without one, its file names);
+    InputError for a storage or compression gaitsym does not read, or no split files."""
     meta = folder / "metadata.yaml"
     notes: list[str] = []
     if meta.is_file():
@@ -903,24 +957,20 @@ def _rosbag2_files(folder: Path) -> tuple[list[Path], list[str], list[str], str]
                 f"{folder}: a rosbag2 folder stored as {storage!r}; gaitsym reads MCAP and "
                 "sqlite3 storage: convert it with `ros2 bag convert` (storage_id: mcap)"
             )
-        compressed = info.get("compression_format")
-        mode = str(info.get("compression_mode", "")).upper()
-        if compressed and mode == "FILE":
+        fmt = str(info.get("compression_format") or "")
+        mode = str(info.get("compression_mode") or "").lower()
+        compression = mode if fmt and mode in ("file", "message") else None
+        if compression and fmt not in _zstd.FORMATS:
             raise InputError(
-                f"{folder}: split files compressed whole ({compressed}); "
-                "decompress them first (`ros2 bag decompress`)"
-            )
-        if compressed and mode == "MESSAGE":
-            # each payload is a compressed frame: decoding it as CDR would read garbage
-            raise InputError(
-                f"{folder}: every message compressed on its own ({compressed}, "
-                "compression_mode MESSAGE), which gaitsym does not read; convert the bag without "
-                "compression (`ros2 bag convert`)"
+                f"{folder}: compressed with {fmt!r} (compression_mode {mode.upper()}); gaitsym "
+                f"undoes rosbag2's {', '.join(_zstd.FORMATS)} compression: convert the bag "
+                "without compression (`ros2 bag convert`)"
             )
         listed = [str(p) for p in info.get("relative_file_paths") or []]
         files = [folder / p for p in listed if (folder / p).is_file()]
         missing = [p for p in listed if not (folder / p).is_file()]
     else:
+        compression = None
         storage = "mcap" if any(folder.glob("*.mcap")) else "sqlite3"
         suffix = ".mcap" if storage == "mcap" else ".db3"
         files = sorted(folder.glob(f"*{suffix}"), key=_split_index)
@@ -935,7 +985,32 @@ def _rosbag2_files(folder: Path) -> tuple[list[Path], list[str], list[str], str]
             f"{folder}: no .mcap or .db3 split files found; give a rosbag2 folder "
             "(metadata.yaml and its split files), an .mcap file or a ROS 1 .bag"
         )
-    return files, missing, notes, storage
+    return Rosbag2Folder(files, missing, notes, storage, compression)
+
+
+def _decompressed(bag: Rosbag2Folder, folder: Path) -> tempfile.TemporaryDirectory[str]:
+    """Decompress a bag's whole-file-compressed splits (``*.zstd``) into a temporary folder,
+    which ``bag.files`` then points into; the folder (removed when it is cleaned up or
+    garbage-collected)."""
+    scratch = tempfile.TemporaryDirectory(prefix="gaitsym-rosbag2-")
+    try:
+        unpacked, total = [], 0
+        for f in bag.files:
+            if f.suffix != ".zstd":  # rosbag2 compresses a split once it is closed
+                unpacked.append(f)
+                continue
+            dst = Path(scratch.name) / f.stem
+            total += _zstd.decompress_file(f, dst)
+            unpacked.append(dst)
+    except BaseException:
+        scratch.cleanup()
+        raise
+    bag.files = unpacked
+    bag.notes.append(
+        f"{folder}: its split files are compressed whole (zstd); they were decompressed "
+        f"({total / 1e6:.1f} MB) into a temporary folder, removed when the log is closed"
+    )
+    return scratch
 
 
 def _split_index(p: Path) -> tuple[int, str]:
@@ -944,16 +1019,24 @@ def _split_index(p: Path) -> tuple[int, str]:
 
 
 def open_source(path: str | os.PathLike) -> Source:
-    """The recording at ``path``: an MCAP file, a rosbag2 folder (MCAP or sqlite3 storage) or
-    a ROS 1 ``.bag`` file."""
+    """The recording at ``path``: an MCAP file, a rosbag2 folder (MCAP or sqlite3 storage,
+    uncompressed or compressed by rosbag2 with zstd, per file or per message) or a ROS 1
+    ``.bag`` file. Close it (or use it as a context manager): a bag whose split files are
+    compressed whole is read from a temporary decompressed copy, removed on closing."""
     p = Path(path)
     if p.is_dir():
-        files, missing, notes, storage = _rosbag2_files(p)
-        source: McapSource | Sqlite3Source = (
-            McapSource(p, files, notes) if storage == "mcap" else Sqlite3Source(p, files, notes)
-        )
-        if missing:
-            source.missing(missing)
+        bag = rosbag2_folder(p)
+        scratch = _decompressed(bag, p) if bag.compression == "file" else None
+        try:
+            kind = McapSource if bag.storage == "mcap" else Sqlite3Source
+            source: McapSource | Sqlite3Source = kind(p, bag.files, bag.notes)
+        except BaseException:
+            if scratch is not None:
+                scratch.cleanup()
+            raise
+        source._rosbag2_compression(bag.compression, scratch)
+        if bag.missing:
+            source.missing(bag.missing)
         return source
     if not p.exists():
         raise InputError(

@@ -58,7 +58,8 @@ class Inspection:
     - ``path``, ``file_bytes``; ``profile``, ``library``: the MCAP header's fields;
     - ``channels`` (:class:`ChannelSummary`); ``start_time_ns``, ``end_time_ns``: the first
       and last log time of any message (ns); ``compression``: the chunk compressions,
-      comma-separated (``none`` for none); ``chunk_count``; ``has_summary``;
+      comma-separated (``none`` for none), then that of a rosbag2 bag compressed by rosbag2
+      (``; rosbag2 zstd per file`` or ``per message``); ``chunk_count``; ``has_summary``;
       ``metadata_names``: the metadata records' names; ``attachment_count``;
     - ``damaged``: what was wrong (:class:`Damage`), None for an intact file;
     - ``replayable``: whether it has a decodable hip-angle channel to replay (or a map file
@@ -297,7 +298,7 @@ def _combine(path: str, parts: list[Inspection], source: Any) -> Inspection:
         channels=tuple(channels),
         start_time_ns=min(starts) if starts else None,
         end_time_ns=max(ends) if ends else None,
-        compression=",".join(sorted({p.compression for p in parts})),
+        compression=_compression(",".join(sorted({p.compression for p in parts})), source),
         chunk_count=sum(p.chunk_count for p in parts),
         has_summary=all(p.has_summary for p in parts),
         metadata_names=tuple(sorted({m for p in parts for m in p.metadata_names})),
@@ -308,6 +309,11 @@ def _combine(path: str, parts: list[Inspection], source: Any) -> Inspection:
         verifiable=verifiable,
         session_info=parts[0].session_info if parts else None,
     )
+
+
+def _compression(own: str, source: Any) -> str:
+    """The files' own compression, then rosbag2's compression of the bag, if any."""
+    return own if source.bag_compression is None else f"{own}; rosbag2 {source.bag_compression}"
 
 
 def _inspect_bag(source: Any) -> Inspection:
@@ -348,7 +354,7 @@ def _inspect_bag(source: Any) -> Inspection:
         channels=tuple(channels),
         start_time_ns=start,
         end_time_ns=end,
-        compression=source.compression,
+        compression=_compression(source.compression, source),
         chunk_count=0,
         has_summary=source.damage is None,
         metadata_names=(),

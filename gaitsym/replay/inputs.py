@@ -66,8 +66,19 @@ def is_rosbag2(path: Path) -> bool:
 
 
 def _bag_file(folder: Path) -> Path:
-    """The MCAP file of a rosbag2 folder recorded in one file."""
-    files = sorted(folder.glob("*.mcap"))
+    """The MCAP file of a rosbag2 folder recorded in one file, uncompressed."""
+    from gaitsym.logs.foreign import rosbag2_folder
+
+    bag = rosbag2_folder(folder)
+    files = bag.files if bag.storage == "mcap" else []
+    if files and bag.compression is not None:
+        raise InputError(
+            f"{folder}: compressed by rosbag2 (zstd per {bag.compression}); the verified replay "
+            "reads a gaitsym session log as gaitsym wrote it: replay the folder through a map "
+            "file (docs/your-logs.md), or write an uncompressed copy first (`rosbags-convert "
+            f"--src {folder} --dst COPY`, or `ros2 bag convert`)",
+            option="map_path",
+        )
     if not files:
         raise InputError(
             f"{folder}: a rosbag2 folder without an .mcap file holds no gaitsym session log; "
