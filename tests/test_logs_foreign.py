@@ -406,6 +406,9 @@ def test_damaged_zstd_compression_is_one_line_and_leaves_no_copy(tmp_path, monke
     capsys.readouterr()
 
     (split,) = whole.glob("*.db3.zstd")
+    meta = whole / "metadata.yaml"  # as ROS 2 Foxy wrote it (ros2/rosbag2#794): still found
+    meta.write_text(meta.read_text().replace(f"- {split.name}", f"- whole/{split.name}"))
+    assert "- whole/" in meta.read_text() and _messages(whole) == _messages(each)
     split.write_bytes(split.read_bytes()[: split.stat().st_size // 2])
     assert main(["inspect", str(whole)]) == 2
     err = capsys.readouterr().err.strip()

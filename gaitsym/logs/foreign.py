@@ -967,8 +967,14 @@ def rosbag2_folder(folder: Path) -> Rosbag2Folder:
                 "without compression (`ros2 bag convert`)"
             )
         listed = [str(p) for p in info.get("relative_file_paths") or []]
-        files = [folder / p for p in listed if (folder / p).is_file()]
-        missing = [p for p in listed if not (folder / p).is_file()]
+        # rosbag2's compression writer of ROS 2 Foxy put the bag folder's name in front
+        # (ros2/rosbag2#794): a listed path is looked for as it is, then by its name
+        found = {
+            p: next((f for f in (folder / p, folder / Path(p).name) if f.is_file()), None)
+            for p in listed
+        }
+        files = [f for f in found.values() if f is not None]
+        missing = [p for p, f in found.items() if f is None]
     else:
         compression = None
         storage = "mcap" if any(folder.glob("*.mcap")) else "sqlite3"

@@ -75,8 +75,8 @@ def _bag_file(folder: Path) -> Path:
         raise InputError(
             f"{folder}: compressed by rosbag2 (zstd per {bag.compression}); the verified replay "
             "reads a gaitsym session log as gaitsym wrote it: replay the folder through a map "
-            "file (docs/your-logs.md), or write an uncompressed copy first (`rosbags-convert "
-            f"--src {folder} --dst COPY`, or `ros2 bag convert`)",
+            "file, or write an uncompressed copy first with rosbags-convert or `ros2 bag "
+            "convert` (docs/your-logs.md)",
             option="map_path",
         )
     if not files:
