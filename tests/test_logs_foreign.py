@@ -331,6 +331,7 @@ def test_real_rosbag2_files_read_the_same_from_sqlite3_storage(real_data, tmp_pa
     assert _messages(converted) == _messages(original)
 
 
+@pytest.mark.slow  # 12 conversions by rosbags-convert
 @pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
 @pytest.mark.parametrize("mode", ["file", "message"])
 def test_real_rosbag2_files_compressed_by_rosbag2_read_the_same(
