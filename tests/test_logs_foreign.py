@@ -429,3 +429,39 @@ def test_damaged_zstd_compression_is_one_line_and_leaves_no_copy(tmp_path, monke
             pass
     assert f"/imu at log time {bad} ns is not a whole zstd frame" in str(caught.value)
     assert not any((tmp_path / "tmp").iterdir())
+
+
+def test_a_file_compressed_recording_that_did_not_close_reads_every_split(tmp_path):
+    """Killed while recording with file compression: no metadata.yaml, the closed splits are
+    .zstd, the last one is not, and a split whose compression was cut short lies beside its
+    uncompressed original. Every split is read once, in split order."""
+    import zstandard
+
+    from tests.foreign_logs import T0_NS, imu_msg, write_ros2_sqlite3
+
+    t = T0_NS + 5_000_000 * np.arange(36)
+    parts = ((0, 36), (0, 12), (12, 24), (24, 36))
+    folders = [tmp_path / n for n in ("whole", "a", "b", "c")]
+    for folder, (lo, hi) in zip(folders, parts):
+        msgs = [imu_msg(ti, (0, 0, 0, 1)) for ti in t[lo:hi]]
+        write_ros2_sqlite3(folder, {"/imu": ("sensor_msgs/msg/Imu", t[lo:hi], msgs)})
+    cut = tmp_path / "cut"
+    cut.mkdir()
+    for i, folder in enumerate(folders[1:]):
+        (db,) = folder.glob("*.db3")
+        db.rename(cut / f"cut_{i}.db3")
+    for i in (0, 1):  # closed splits, compressed as rosbag2 does; the last stays as it is
+        split = cut / f"cut_{i}.db3"
+        packed = zstandard.ZstdCompressor().compress(split.read_bytes())
+        split.with_name(split.name + ".zstd").write_bytes(packed)
+        if i == 0:
+            split.unlink()
+        else:  # compression cut short: the original is still there
+            split.with_name(split.name + ".zstd").write_bytes(packed[: len(packed) // 3])
+    assert sorted(p.name for p in cut.iterdir()) == [
+        "cut_0.db3.zstd",
+        "cut_1.db3",
+        "cut_1.db3.zstd",
+        "cut_2.db3",
+    ]
+    assert _messages(cut) == _messages(folders[0])

@@ -976,10 +976,16 @@ def rosbag2_folder(folder: Path) -> Rosbag2Folder:
         files = [f for f in found.values() if f is not None]
         missing = [p for p, f in found.items() if f is None]
     else:
-        compression = None
-        storage = "mcap" if any(folder.glob("*.mcap")) else "sqlite3"
+        storage = (
+            "mcap" if any(folder.glob("*.mcap")) or any(folder.glob("*.mcap.zstd")) else "sqlite3"
+        )
         suffix = ".mcap" if storage == "mcap" else ".db3"
-        files = sorted(folder.glob(f"*{suffix}"), key=_split_index)
+        # with file compression, the splits closed before the recording stopped are .zstd
+        # (a .zstd beside its uncompressed split is one whose compression was cut short)
+        plain = list(folder.glob(f"*{suffix}"))
+        packed = [f for f in folder.glob(f"*{suffix}.zstd") if f.with_suffix("") not in plain]
+        files = sorted(plain + packed, key=_split_index)
+        compression = "file" if any(f.suffix == ".zstd" for f in files) else None
         missing = []
         if files:
             notes.append(
@@ -1020,7 +1026,7 @@ def _decompressed(bag: Rosbag2Folder, folder: Path) -> tempfile.TemporaryDirecto
 
 
 def _split_index(p: Path) -> tuple[int, str]:
-    m = re.search(r"_(\d+)\.(mcap|db3)$", p.name)
+    m = re.search(r"_(\d+)\.(mcap|db3)(\.zstd)?$", p.name)
     return (int(m.group(1)) if m else -1, p.name)
 
 
