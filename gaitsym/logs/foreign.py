@@ -1017,10 +1017,12 @@ def _decompressed(bag: Rosbag2Folder, folder: Path) -> tempfile.TemporaryDirecto
     except BaseException:
         scratch.cleanup()
         raise
+    n = sum(f.suffix == ".zstd" for f in bag.files)
     bag.files = unpacked
     bag.notes.append(
-        f"{folder}: its split files are compressed whole (zstd); they were decompressed "
-        f"({total / 1e6:.1f} MB) into a temporary folder, removed when the log is closed"
+        f"{folder}: {n} of its {len(unpacked)} split files are compressed whole (zstd); they "
+        f"were decompressed ({total / 1e6:.1f} MB) into a temporary folder, removed when the "
+        "log is closed"
     )
     return scratch
 
