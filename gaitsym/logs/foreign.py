@@ -292,6 +292,10 @@ class Source:
     """Per channel key, its first and last log time (ns) when the source knows them."""
 
     _channels: Mapping[Any, SourceChannel]
+    bag_compression: str | None = None
+    """rosbag2's compression of the recording (``zstd per file``, ``zstd per message``)."""
+    _unpack: _zstd.MessageDecompressor | None = None
+    _scratch: tempfile.TemporaryDirectory[str] | None = None
 
     @property
     def channels(self) -> list[SourceChannel]:
@@ -323,11 +327,6 @@ class Source:
     def missing(self, names: list[str]) -> None:
         """Note split files that metadata.yaml lists and the folder lacks (damage)."""
         self._missing = [f"split {n} listed in metadata.yaml is missing" for n in names]
-
-    bag_compression: str | None = None
-    """rosbag2's compression of the recording (``zstd per file``, ``zstd per message``)."""
-    _unpack: _zstd.MessageDecompressor | None = None
-    _scratch: tempfile.TemporaryDirectory[str] | None = None
 
     def _rosbag2_compression(
         self, mode: str | None, scratch: tempfile.TemporaryDirectory[str] | None
